@@ -1,0 +1,215 @@
+"""The angle-estimation verifier of patent TW I470257, exactly as the patent states it.
+
+From one snapshot r = [r_1 .. r_N]^T (antenna 1 first), equations (1)-(4):
+
+    r_b = [r_N^*, ..., r_2^*, r_1^*]^T                 backward-conjugate vector, eq. (2)
+    R   = (r r^H + r_b r_b^H) / 2 = U Sigma V^H        forward-backward matrix, eq. (3)
+    K   = 10 log10(l_1 / l_2)                           eigenvalue ratio, [0040]
+
+and the phase-difference check of [0042]-[0045]: every antenna pair (p, q) that satisfies
+inequality (5), sin(FOV) <= lambda / (2 |p - q| d), cannot wrap inside the field of view, so
+its phase difference gives an unambiguous "possible angle"; a single target makes them agree,
+an overlap spreads them. The estimate is reliable when K > T1 and std(pair angles) < T2 ([0047]).
+
+Why r r^H and not the printed r r^T. The patent prints (.)^T in eq. (3) but decomposes R
+with U Sigma V^H and calls the operator on r_b "conjugate" ([0037]). With the conjugate
+transpose, R is the standard forward-backward averaged covariance: Hermitian and positive
+semi-definite, so its singular values are its (real, non-negative) eigenvalues. For one
+target, r_k = s e^{j omega k} gives r_b = e^{-j omega (N-1)} (s^*/s) r, parallel to r, so R
+has rank exactly 1 and l_2 = 0: K = +inf, whatever the angle. With a plain transpose,
+R = r r^T (1 + c^2)/2 with |c| = 1 depending on the angle, and its only singular value
+|1 + c^2| ||r||^2 / 2 vanishes when omega (N-1) = pi/2 (mod pi): the test would fail on single
+targets at those angles (``tests/radar/test_verify.py`` shows it).
+
+Eigenvalues. R has rank <= 2 and its non-zero eigenvalues are those of the 2 x 2 Gram
+matrix of [r, r_b] / sqrt(2), i.e. (||r||^2 +- |r^H r_b|) / 2. ``method="closed"`` (the
+default) uses that; ``method="svd"`` builds R and takes its singular values, as the patent
+does, and is kept as the reference.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from radar.config import UniformLinearArray, ambiguity_free_pairs
+from radar.errors import ConfigError, check_choice, check_real
+
+__all__ = [
+    "Reason",
+    "VerificationResult",
+    "forward_backward_eigenvalues",
+    "verify_snapshots",
+    "VerifierConfig",
+    "AngleVerifier",
+    "Verifier",
+]
+
+
+class Reason(enum.IntEnum):
+    """Why a snapshot was (or was not) verifiable. Stored as int8 in results."""
+
+    OK = 0
+    NON_FINITE = 1  # a NaN or infinite sample
+    ZERO = 2  # all-zero snapshot: no signal at all
+
+
+@dataclass(frozen=True)
+class VerificationResult:
+    """Verifier output for snapshots of shape ``(..., N)``.
+
+    k_db            (...)      10 log10(l1 / l2); +inf when l2 = 0 < l1; NaN when invalid
+    eigenvalues     (..., N)   eigenvalues of R, descending
+    pairs           P tuples   kept antenna pairs (p, q), 1-based, p < q
+    pair_angles_deg (..., P)   arcsin(arg(r_p r_q^*) / (2 pi (p - q) d)) [deg]
+    angle_std_deg   (...)      population std (ddof 0) of the pair angles [deg]
+    reliable        (...)      K > T1 and std < T2 (both strict), and the input was valid
+    reason          (...)      int8 :class:`Reason` codes
+    """
+
+    k_db: np.ndarray
+    eigenvalues: np.ndarray
+    pairs: tuple[tuple[int, int], ...]
+    pair_angles_deg: np.ndarray
+    angle_std_deg: np.ndarray
+    reliable: np.ndarray
+    reason: np.ndarray
+
+
+def _as_snapshots(snapshots: np.ndarray) -> np.ndarray:
+    r = np.asarray(snapshots)
+    if r.ndim == 0 or r.shape[-1] < 3:
+        raise ValueError("snapshots must have shape (..., N) with N >= 3 antennas; got shape "
+                         f"{r.shape}")
+    return r.astype(complex, copy=False)
+
+
+def forward_backward_eigenvalues(snapshots: np.ndarray, *, method: str = "closed") -> np.ndarray:
+    """Eigenvalues of R = (r r^H + r_b r_b^H)/2, descending, shape ``(..., N)``.
+
+    ``method="closed"``: (||r||^2 +- |r^H r_b|)/2 and N-2 zeros. ``method="svd"``: singular
+    values of the explicitly built R (the patent's route, the reference).
+    """
+    check_choice("forward_backward_eigenvalues", "method", method, ("closed", "svd"))
+    r = _as_snapshots(snapshots)
+    n = r.shape[-1]
+    r_b = np.conj(r[..., ::-1])  # eq. (2)
+    if method == "svd":
+        big_r = 0.5 * (r[..., :, None] * np.conj(r[..., None, :])
+                       + r_b[..., :, None] * np.conj(r_b[..., None, :]))  # eq. (3)
+        return np.linalg.svd(big_r, compute_uv=False)
+    energy = np.sum(np.abs(r) ** 2, axis=-1)  # ||r||^2 = ||r_b||^2
+    # r^H r_b = sum_k conj(r_k) conj(r_{N-1-k}) = conj(sum_k r_k r_{N-1-k})
+    cross = np.abs(np.sum(r * r[..., ::-1], axis=-1))
+    out = np.zeros(r.shape[:-1] + (n,), dtype=float)
+    out[..., 0] = 0.5 * (energy + cross)
+    # Rounding can push the difference of two nearly equal numbers below zero: clamp.
+    out[..., 1] = np.maximum(0.5 * (energy - cross), 0.0)
+    return out
+
+
+def verify_snapshots(snapshots: np.ndarray, *, spacing_wavelengths: float, fov_deg: float,
+                     k_threshold_db: float, std_threshold_deg: float,
+                     eigen_method: str = "closed") -> VerificationResult:
+    """Apply the TW I470257 test to snapshots ``(..., N)``, element 0 = antenna 1.
+
+    Non-finite or all-zero snapshots never raise: they come out ``reliable=False`` with a
+    :class:`Reason` code. A geometry with fewer than two ambiguity-free pairs is a
+    :class:`ConfigError`, since the spread of one angle is meaningless.
+    """
+    r = _as_snapshots(snapshots)
+    n = r.shape[-1]
+    pairs = ambiguity_free_pairs(n, spacing_wavelengths, fov_deg)
+    if len(pairs) < 2:
+        raise ConfigError(
+            f"the verifier needs at least two ambiguity-free antenna pairs; fov_deg={fov_deg} "
+            f"with spacing_wavelengths={spacing_wavelengths} gives {len(pairs)} "
+            f"(inequality (5): sin(FOV) <= 1 / (2 |p-q| d))")
+
+    finite = np.all(np.isfinite(r), axis=-1)
+    safe = np.where(finite[..., None], r, 0.0)
+    energy = np.sum(np.abs(safe) ** 2, axis=-1)
+    zero = finite & (energy == 0.0)
+    valid = finite & ~zero
+    reason = np.full(r.shape[:-1], Reason.OK, dtype=np.int8)
+    reason[~finite] = Reason.NON_FINITE
+    reason[zero] = Reason.ZERO
+
+    eig = forward_backward_eigenvalues(safe, method=eigen_method)
+    l1, l2 = eig[..., 0], eig[..., 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_db = np.where(l2 > 0, 10.0 * np.log10(l1 / np.where(l2 > 0, l2, 1.0)), np.inf)
+    k_db = np.where(valid, k_db, np.nan)
+
+    p_idx = np.array([p - 1 for p, _ in pairs])
+    q_idx = np.array([q - 1 for _, q in pairs])
+    lag = np.array([p - q for p, q in pairs], dtype=float)  # p - q < 0
+    phase = np.angle(safe[..., p_idx] * np.conj(safe[..., q_idx]))  # arg(r_p r_q^*)
+    # For d < 1/2 a noisy phase can exceed the physical range; clip instead of NaN.
+    sin_theta = np.clip(phase / (2.0 * math.pi * lag * spacing_wavelengths), -1.0, 1.0)
+    pair_angles_deg = np.degrees(np.arcsin(sin_theta))
+    pair_angles_deg = np.where(valid[..., None], pair_angles_deg, np.nan)
+    std_deg = np.std(pair_angles_deg, axis=-1)  # ddof 0, the population std
+
+    with np.errstate(invalid="ignore"):
+        reliable = valid & (k_db > k_threshold_db) & (std_deg < std_threshold_deg)
+    return VerificationResult(k_db=k_db, eigenvalues=eig, pairs=pairs,
+                              pair_angles_deg=pair_angles_deg, angle_std_deg=std_deg,
+                              reliable=np.asarray(reliable, dtype=bool), reason=reason)
+
+
+@dataclass(frozen=True, kw_only=True)
+class VerifierConfig:
+    """Thresholds of the gate. Defaults come from ``radar/data/default_thresholds.json``,
+    written by ``scripts/calibrate_defaults.py`` (see :func:`radar.calibration_defaults`)."""
+
+    k_threshold_db: float
+    std_threshold_deg: float
+    eigen_method: str = "closed"
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        check_real(owner, "k_threshold_db", self.k_threshold_db, low=0.0)
+        check_real(owner, "std_threshold_deg", self.std_threshold_deg, low=0.0, low_open=True)
+        check_choice(owner, "eigen_method", self.eigen_method, ("closed", "svd"))
+
+
+class Verifier(Protocol):
+    """Pipeline stage: snapshots ``(..., N)`` -> a result with a boolean ``reliable``."""
+
+    def verify(self, snapshots: np.ndarray) -> VerificationResult: ...
+
+
+class AngleVerifier:
+    """The TW I470257 gate bound to an array geometry and thresholds."""
+
+    def __init__(self, array: UniformLinearArray, config: VerifierConfig) -> None:
+        if not isinstance(array, UniformLinearArray):
+            raise ConfigError(f"the 'array' parameter of AngleVerifier must be a "
+                              f"UniformLinearArray; got {array!r}")
+        if not isinstance(config, VerifierConfig):
+            raise ConfigError(f"the 'config' parameter of AngleVerifier must be a "
+                              f"VerifierConfig; got {config!r}")
+        if len(array.pairs) < 2:
+            raise ConfigError(
+                f"the 'array' parameter of AngleVerifier must leave at least two ambiguity-free "
+                f"antenna pairs; got fov_deg={array.fov_deg} with "
+                f"spacing_wavelengths={array.spacing_wavelengths}")
+        self.array = array
+        self.config = config
+
+    def verify(self, snapshots: np.ndarray) -> VerificationResult:
+        r = np.asarray(snapshots)
+        n = self.array.n_antennas
+        if r.ndim == 0 or r.shape[-1] != n:
+            raise ValueError(f"snapshots must have shape (..., {n}) for this {n}-antenna "
+                             f"verifier; got shape {r.shape}")
+        return verify_snapshots(r, spacing_wavelengths=self.array.spacing_wavelengths,
+                                fov_deg=self.array.fov_deg,
+                                k_threshold_db=self.config.k_threshold_db,
+                                std_threshold_deg=self.config.std_threshold_deg,
+                                eigen_method=self.config.eigen_method)
