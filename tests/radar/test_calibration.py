@@ -1,0 +1,36 @@
+"""The shipped default thresholds are what the recorded command produces."""
+
+import numpy as np
+import pytest
+
+from radar.calibration import (
+    CalibrationSpec,
+    calibrate,
+    crossing_threshold,
+    default_verifier_config,
+    load_thresholds,
+)
+from radar.config import UniformLinearArray
+
+
+def test_shipped_thresholds_are_reproduced_by_their_command():
+    shipped = load_thresholds()
+    again = calibrate(seed=shipped["seed"], array=UniformLinearArray(**shipped["array"]),
+                      spec=CalibrationSpec(**shipped["spec"]))
+    assert again["k_threshold_db"] == shipped["k_threshold_db"], (
+        "regenerate with: " + shipped["command"])
+    assert again["std_threshold_deg"] == shipped["std_threshold_deg"]
+    cfg = default_verifier_config()
+    assert cfg.k_threshold_db == shipped["k_threshold_db"]
+
+
+def test_crossing_of_two_gaussians_is_their_midpoint():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.0, 1.0, 20000), rng.normal(4.0, 1.0, 20000)
+    assert crossing_threshold(a, b) == pytest.approx(2.0, abs=0.1)
+
+
+def test_gate_separates_classes_better_than_chance():
+    out = calibrate(seed=1, array=UniformLinearArray(), spec=CalibrationSpec(trials=2000))
+    assert out["single_target_reliable_rate"] > 0.75
+    assert out["two_target_flagged_rate"] > 0.75
