@@ -1,0 +1,143 @@
+"""The angle chain of one frame: ML estimate -> verify -> resolve, with its cost counted.
+
+:class:`AngleProcessor` is wired through its constructor (Stone Soup style) from an
+:class:`~radar.estimate.AngleEstimator`, an optional :class:`~radar.verify.Verifier` and an
+optional :class:`~radar.resolve.Resolver`:
+
+=====================  ==========  ==========  ================================================
+mode                   verifier    resolver    angles handed on
+=====================  ==========  ==========  ================================================
+ML only ("off")        None        None        the ML angle, CRB variance
+verify + react         given       given       ML angle when reliable, else the resolver's
+resolve everything     None        given       the resolver's, on every detection
+=====================  ==========  ==========  ================================================
+
+Measurement accuracy. Range and range rate come from interpolating a windowed DFT peak; the
+CRB of a tone's frequency in bins is 3 / (2 pi^2 SNR) for a rectangular window (SNR after
+integration, here the non-coherent sum of N channels). The Hann window widens the main lobe
+and the estimator is not efficient, so we multiply by ``WINDOW_SIGMA_FACTOR`` and floor at
+``MIN_SIGMA_BINS`` (interpolation bias of a log-parabolic fit).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from radar.bounds import single_source_crb_rad2
+from radar.config import FmcwWaveform, UniformLinearArray
+from radar.estimate import AngleEstimator
+from radar.resolve import AngleHypothesis, Resolver
+from radar.types import Detection, RadarFrame
+from radar.verify import Verifier
+
+__all__ = ["AngleReport", "ProcessedFrame", "AngleProcessor", "measurement_sigmas"]
+
+WINDOW_SIGMA_FACTOR = 1.5  # Hann main lobe is 1.5x the rectangular one
+MIN_SIGMA_BINS = 0.05  # [bins] floor: bias of log-parabolic peak interpolation
+MIN_ANGLE_SIGMA_RAD = math.radians(0.05)  # [rad] floor on any reported angle sigma
+
+
+def measurement_sigmas(detection: Detection, waveform: FmcwWaveform,
+                       n_antennas: int) -> tuple[float, float]:
+    """(range sigma [m], range-rate sigma [m/s]) of one detection."""
+    snr_nc = max(detection.snr_linear, 1e-3) * n_antennas
+    bins = max(WINDOW_SIGMA_FACTOR * math.sqrt(3.0 / (2.0 * math.pi**2 * snr_nc)), MIN_SIGMA_BINS)
+    return bins * waveform.range_resolution_m, bins * waveform.velocity_resolution_mps
+
+
+@dataclass(frozen=True)
+class AngleReport:
+    """One detection after the angle chain. ``angles`` is what the tracker gets: empty (no
+    angle: range and range rate only), one, or two hypotheses (a split detection)."""
+
+    detection_index: int
+    range_m: float
+    range_rate_mps: float
+    range_sigma_m: float
+    range_rate_sigma_mps: float
+    ml_azimuth_rad: float
+    k_db: float  # NaN when not verified
+    angle_std_deg: float  # NaN when not verified
+    reliable: bool | None  # None when not verified
+    resolver_called: bool
+    angles: tuple[AngleHypothesis, ...]
+
+
+@dataclass(frozen=True)
+class ProcessedFrame:
+    """The angle chain's output for one frame and what it cost. Times are wall clock and
+    never compared bit for bit."""
+
+    time_s: float
+    reports: tuple[AngleReport, ...]
+    verifier_calls: int  # snapshots verified
+    flagged: int  # snapshots the verifier called unreliable
+    resolver_calls: int
+    estimator_time_s: float
+    verifier_time_s: float
+    resolver_time_s: float
+
+
+class AngleProcessor:
+    """ML estimate, optional verification, optional reaction, for every detection of a frame."""
+
+    def __init__(self, *, array: UniformLinearArray, waveform: FmcwWaveform,
+                 estimator: AngleEstimator, verifier: Verifier | None = None,
+                 resolver: Resolver | None = None) -> None:
+        if verifier is not None and resolver is None:
+            raise ValueError("a verifier needs a resolver to react to unreliable angles "
+                             "(use DropResolver to drop them)")
+        self.array = array
+        self.waveform = waveform
+        self.estimator = estimator
+        self.verifier = verifier
+        self.resolver = resolver
+
+    def _ml_hypothesis(self, azimuth: float, det: Detection) -> tuple[AngleHypothesis, ...]:
+        if not math.isfinite(azimuth):
+            return ()
+        var = float(single_source_crb_rad2(azimuth, max(det.snr_linear, 1e-3),
+                                           n_antennas=self.array.n_antennas,
+                                           spacing_wavelengths=self.array.spacing_wavelengths))
+        return (AngleHypothesis(azimuth, max(var, MIN_ANGLE_SIGMA_RAD**2)),)
+
+    def process(self, frame: RadarFrame) -> ProcessedFrame:
+        dets = frame.detections
+        n = self.array.n_antennas
+        snaps = (np.stack([d.snapshot for d in dets]) if dets
+                 else np.zeros((0, n), dtype=complex))
+        t0 = time.perf_counter()
+        ml = self.estimator.estimate(snaps)
+        t1 = time.perf_counter()
+        verdict = self.verifier.verify(snaps) if self.verifier is not None and dets else None
+        t2 = time.perf_counter()
+        reports = []
+        resolver_calls, flagged, resolver_time = 0, 0, 0.0
+        for i, det in enumerate(dets):
+            reliable = None if verdict is None else bool(verdict.reliable[i])
+            call = self.resolver is not None and (self.verifier is None or not reliable)
+            if call:
+                res = self.resolver.resolve(det.snapshot, ml_azimuth_rad=float(ml[i]),
+                                            noise_variance=det.noise_variance)
+                resolver_calls += 1
+                resolver_time += res.elapsed_s
+                angles = res.angles
+            else:
+                angles = self._ml_hypothesis(float(ml[i]), det)
+            flagged += reliable is False
+            sig_r, sig_rr = measurement_sigmas(det, self.waveform, n)
+            reports.append(AngleReport(
+                detection_index=i, range_m=det.range_m, range_rate_mps=det.range_rate_mps,
+                range_sigma_m=sig_r, range_rate_sigma_mps=sig_rr, ml_azimuth_rad=float(ml[i]),
+                k_db=math.nan if verdict is None else float(verdict.k_db[i]),
+                angle_std_deg=math.nan if verdict is None else float(verdict.angle_std_deg[i]),
+                reliable=reliable, resolver_called=call, angles=angles))
+        return ProcessedFrame(time_s=frame.time_s, reports=tuple(reports),
+                              verifier_calls=0 if verdict is None else len(dets),
+                              flagged=flagged, resolver_calls=resolver_calls,
+                              estimator_time_s=t1 - t0, verifier_time_s=t2 - t1,
+                              resolver_time_s=resolver_time)

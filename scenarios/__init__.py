@@ -1,0 +1,1 @@
+"""Scenario files, their schema and the highway-env world (see the closed-loop issue)."""

@@ -1,0 +1,99 @@
+"""AngleProcessor wiring, tested against tiny stub stages (Stone Soup style)."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from radar.config import FmcwWaveform, UniformLinearArray
+from radar.estimate import MlAngleEstimator
+from radar.pipeline import AngleProcessor, measurement_sigmas
+from radar.resolve import AngleHypothesis, Resolution
+from radar.types import Detection, DetectionTruth, RadarFrame
+
+ARRAY = UniformLinearArray()
+WAVEFORM = FmcwWaveform()
+
+
+def detection(azimuth_rad, snr_db=30.0):
+    amp = math.sqrt(10 ** (snr_db / 10))
+    return Detection(range_m=40.0, range_rate_mps=-1.0, snapshot=amp * ARRAY.steering(azimuth_rad),
+                     noise_variance=1.0, snr_db=snr_db, range_bin=22, doppler_bin=-1)
+
+
+def frame(*dets):
+    truth = DetectionTruth(object_ids=(1,), power_shares=(1.0,), azimuths_rad=(0.0,),
+                           ranges_m=(40.0,), overlap=False)
+    return RadarFrame(time_s=0.5, detections=tuple(dets), truths=(truth,) * len(dets))
+
+
+@dataclass
+class StubVerifier:
+    verdicts: list
+
+    def verify(self, snapshots):
+        from types import SimpleNamespace
+        n = len(self.verdicts)
+        return SimpleNamespace(reliable=np.array(self.verdicts), k_db=np.arange(n, dtype=float),
+                               angle_std_deg=np.ones(n))
+
+
+class StubResolver:
+    def __init__(self):
+        self.seen = []
+
+    def resolve(self, snapshot, *, ml_azimuth_rad, noise_variance):
+        self.seen.append(ml_azimuth_rad)
+        hyps = (AngleHypothesis(-0.1, 1e-4), AngleHypothesis(0.1, 1e-4))
+        return Resolution("recompute", hyps, 2, 99.0, 0.001)
+
+
+def test_off_mode_hands_on_the_ml_angle_with_crb_variance():
+    proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY))
+    out = proc.process(frame(detection(0.2), detection(-0.05)))
+    assert [r.angles[0].azimuth_rad for r in out.reports] == pytest.approx([0.2, -0.05])
+    assert all(r.reliable is None and not r.resolver_called for r in out.reports)
+    assert out.verifier_calls == 0 and out.resolver_calls == 0
+
+
+def test_verify_mode_calls_the_resolver_only_on_flagged_detections():
+    resolver = StubResolver()
+    proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
+                          verifier=StubVerifier([True, False, True]), resolver=resolver)
+    out = proc.process(frame(detection(0.2), detection(0.0), detection(-0.1)))
+    assert [r.resolver_called for r in out.reports] == [False, True, False]
+    assert resolver.seen == pytest.approx([0.0], abs=1e-9)
+    assert len(out.reports[1].angles) == 2
+    assert (out.verifier_calls, out.flagged, out.resolver_calls) == (3, 1, 1)
+    assert out.resolver_time_s == pytest.approx(0.001)
+
+
+def test_resolve_everything_mode():
+    resolver = StubResolver()
+    proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
+                          resolver=resolver)
+    out = proc.process(frame(detection(0.2), detection(0.0)))
+    assert out.resolver_calls == 2 and len(resolver.seen) == 2
+
+
+def test_empty_frame():
+    proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
+                          verifier=StubVerifier([]), resolver=StubResolver())
+    out = proc.process(frame())
+    assert out.reports == () and out.resolver_calls == 0
+
+
+def test_verifier_without_resolver_is_refused():
+    with pytest.raises(ValueError, match="a verifier needs a resolver"):
+        AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
+                       verifier=StubVerifier([]))
+
+
+@pytest.mark.parametrize(("snr_db", "floor"), [(10.0, False), (80.0, True)])
+def test_measurement_sigmas_follow_snr_down_to_the_floor(snr_db, floor):
+    sig_r, sig_v = measurement_sigmas(detection(0.0, snr_db), WAVEFORM, 4)
+    expected_bins = 0.05 if floor else 1.5 * math.sqrt(3 / (2 * math.pi**2 * 10 ** (snr_db / 10)
+                                                             * 4))
+    assert sig_r == pytest.approx(expected_bins * WAVEFORM.range_resolution_m)
+    assert sig_v == pytest.approx(expected_bins * WAVEFORM.velocity_resolution_mps)
