@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from numbers import Real
 
 import numpy as np
 
@@ -271,7 +272,8 @@ class FaultConfig:
         for name in ("channel_gain_db", "channel_phase_deg"):
             value = getattr(self, name)
             if value and (len(value) != n_antennas
-                          or not all(math.isfinite(float(v)) for v in value)):
+                          or not all(isinstance(v, Real) and not isinstance(v, bool)
+                                     and math.isfinite(v) for v in value)):
                 raise param_error(owner, name, f"empty or {n_antennas} finite floats", value)
 
 
@@ -302,6 +304,13 @@ class RadarConfig:
             raise param_error(owner, "fidelity",
                               "'cube' when faults.saturation_level > 0 (clipping acts on ADC "
                               "samples, which only the cube path has)", self.fidelity)
+        # the circular Doppler CFAR window must not wrap onto itself
+        window_d = 2 * (self.detection.guard_cells[1] + self.detection.training_cells[1]) + 1
+        if window_d > self.waveform.chirps_per_frame:
+            raise param_error(owner, "detection",
+                              "a config whose Doppler CFAR window 2 (guard + training) + 1 is "
+                              f"<= chirps_per_frame = {self.waveform.chirps_per_frame}",
+                              window_d)
         if len(self.array.pairs) < 2:
             raise ConfigError(
                 f"the 'array' parameter of {owner} must give at least two ambiguity-free "

@@ -1,0 +1,165 @@
+"""Radar-model benchmark: ``fast`` against ``cube`` per frame, and how a frame's cost grows.
+
+    .venv/bin/python benchmarks/radar_synth.py [--repeats 40]
+
+Prints milliseconds per frame (medians of repeats, time.perf_counter) and ratios measured in
+the same run. Not a test: the machine is shared and noisy, so nothing here asserts a time.
+
+Scenes are highway traffic: cars in four 3.5 m lanes between 8 and 250 m, relative speeds
+-30..+15 m/s, seeded. Three timings per fidelity:
+
+- ``map``: scatterers + synthesis of the noisy range-Doppler map (P x Q x N);
+- ``map, noise-free``: the same without drawing noise (the signal path alone);
+- ``observe``: the whole frame (map + CFAR + peaks + snapshots + truth labels).
+
+Why ``fast`` is not 10x faster than ``cube``: both are dominated by drawing Gaussian noise.
+``fast`` must draw P Q N = 141 x 128 x 4 = 72 k iid complex cell values per frame, the cube
+Ns M N = 131 k samples, and the cube's signal part is a single matrix product over
+scatterers (the model is separable), so the remaining gap is the cube's windowing and two
+FFTs. A large ratio would need ``fast`` to stop drawing per-cell complex noise (e.g. draw the
+channel-sum power of every cell from its non-central chi-square and the snapshot only at
+detected cells), which changes what the map is; it is not done.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from radar.config import RadarConfig, UniformLinearArray
+from radar.scene import build_scene
+from radar.sensor import RadarSensor
+from radar.synth import synthesize
+from radar.types import ObjectState
+
+LANES_M = (-5.25, -1.75, 1.75, 5.25)
+
+
+def highway(n_objects: int, seed: int = 0) -> list[ObjectState]:
+    rng = np.random.default_rng(seed)
+    return [ObjectState(object_id=i, x_m=float(rng.uniform(8.0, 250.0)),
+                        y_m=float(rng.choice(LANES_M) + rng.normal(0.0, 0.2)),
+                        vx_mps=float(rng.uniform(-30.0, 15.0)),
+                        vy_mps=float(rng.normal(0.0, 0.3)))
+            for i in range(n_objects)]
+
+
+def paired_median_ms(fns: dict, repeats: int) -> dict:
+    """Median ms of each callable. Every repeat runs all of them once, in a fresh shuffled
+    order, so that a burst of load on the shared machine hits every figure of a table alike
+    and the ratios are same-run."""
+    for fn in fns.values():
+        fn()  # warm-up (caches, first-touch allocation)
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    names = list(fns)
+    order_rng = np.random.default_rng(0)
+    for _ in range(repeats):
+        for i in order_rng.permutation(len(names)):
+            t0 = time.perf_counter()
+            fns[names[i]]()
+            times[names[i]].append(time.perf_counter() - t0)
+    return {name: 1e3 * statistics.median(t) for name, t in times.items()}
+
+
+def frame_fns(config: RadarConfig, objects: list[ObjectState], tag: str,
+              seed: int = 1) -> dict[str, Callable[[], object]]:
+    """``{tag map, tag clean, tag observe}`` callables for one config and scene."""
+    sensor = RadarSensor(config)
+    rng = np.random.default_rng(seed)
+    windows = sensor.windows
+
+    def noisy() -> object:
+        return synthesize(build_scene(objects, config), config, windows, rng=rng)
+
+    def clean() -> object:
+        return synthesize(build_scene(objects, config), config, windows, rng=None, noise=False)
+
+    def observe() -> object:
+        return sensor.observe(objects, time_s=0.0, rng=rng)
+
+    return {f"{tag} map": noisy, f"{tag} clean": clean, f"{tag} observe": observe}
+
+
+def map_fn(config: RadarConfig, objects: list[ObjectState], seed: int = 1
+           ) -> Callable[[], object]:
+    rng = np.random.default_rng(seed)
+    windows = RadarSensor(config).windows
+    return lambda: synthesize(build_scene(objects, config), config, windows, rng=rng)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=40)
+    args = parser.parse_args()
+    base = RadarConfig()
+    fast_cfg = base
+    cube_cfg = dataclasses.replace(base, fidelity="cube")
+    wf = base.waveform
+    print(f"frame: {wf.samples_per_chirp} samples x {wf.chirps_per_frame} chirps, "
+          f"{wf.n_range_bins} range bins kept, window {base.window}; "
+          f"medians of {args.repeats} repeats [ms/frame]")
+
+    print("\nfast vs cube, N = 4, face scatterers (1 per object)")
+    print(f"{'objects':>7} | {'fast map':>8} {'cube map':>8} {'ratio':>6} | "
+          f"{'fast clean':>10} {'cube clean':>10} {'ratio':>6} | "
+          f"{'fast obs':>8} {'cube obs':>8} {'ratio':>6}")
+    sizes = (10, 30, 60)
+    fns = {}
+    for n_obj in sizes:
+        objects = highway(n_obj)
+        fns.update(frame_fns(fast_cfg, objects, f"{n_obj} fast"))
+        fns.update(frame_fns(cube_cfg, objects, f"{n_obj} cube"))
+    t = paired_median_ms(fns, args.repeats)
+    for n_obj in sizes:
+        cells = []
+        for kind in ("map", "clean", "observe"):
+            f, c = t[f"{n_obj} fast {kind}"], t[f"{n_obj} cube {kind}"]
+            width = 10 if kind == "clean" else 8
+            cells.append(f"{f:{width}.2f} {c:{width}.2f} {c / f:6.2f}")
+        print(f"{n_obj:>7} | " + " | ".join(cells))
+
+    print("\ngrowth with objects, N = 4 (map with noise; ext = 'extended', 5 scatterers per "
+          "object)")
+    print(f"{'objects':>7} {'fast':>8} {'cube':>8} {'fast ext':>9} {'cube ext':>9}")
+    counts = (0, 10, 20, 40, 60, 80)
+    names = ("fast", "cube", "fast ext", "cube ext")
+    configs = (fast_cfg, cube_cfg,
+               *(dataclasses.replace(cfg, scene=dataclasses.replace(cfg.scene,
+                                                                    scatterers="extended"))
+                 for cfg in (fast_cfg, cube_cfg)))
+    fns = {(n_obj, name): map_fn(cfg, highway(n_obj)) for n_obj in counts
+           for name, cfg in zip(names, configs, strict=True)}
+    t = paired_median_ms(fns, args.repeats)
+    rows = np.array([[t[(n_obj, name)] for name in names] for n_obj in counts])
+    for n_obj, row in zip(counts, rows, strict=True):
+        print(f"{n_obj:>7} " + " ".join(f"{v:8.2f} " for v in row))
+    slopes = np.polyfit(counts, rows, 1)[0]
+    print("least-squares slope [ms per object]: " + "  ".join(
+        f"{name} {s:.3f}" for name, s in zip(names, slopes, strict=True)))
+
+    print("\ngrowth with antennas, 30 objects (map with noise / whole observe)")
+    print(f"{'N':>3} {'fast map':>9} {'cube map':>9} {'ratio':>6} {'fast obs':>9} "
+          f"{'cube obs':>9} {'ratio':>6}")
+    objects = highway(30)
+    antennas = range(3, 9)
+    fns = {}
+    for n in antennas:
+        arr = UniformLinearArray(n_antennas=n)
+        for tag, cfg in (("fast", fast_cfg), ("cube", cube_cfg)):
+            sub = frame_fns(dataclasses.replace(cfg, array=arr), objects, f"{n} {tag}")
+            del sub[f"{n} {tag} clean"]
+            fns.update(sub)
+    t = paired_median_ms(fns, args.repeats)
+    for n in antennas:
+        fm, cm = t[f"{n} fast map"], t[f"{n} cube map"]
+        fo, co = t[f"{n} fast observe"], t[f"{n} cube observe"]
+        print(f"{n:>3} {fm:9.2f} {cm:9.2f} {cm / fm:6.2f} {fo:9.2f} {co:9.2f} {co / fo:6.2f}")
+
+
+if __name__ == "__main__":
+    main()

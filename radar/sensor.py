@@ -1,0 +1,130 @@
+"""The radar sensor: object states in, one :class:`radar.types.RadarFrame` out.
+
+One frame: draw the frame's random faults, build the scatterers (:mod:`radar.scene`),
+synthesize the range-Doppler map in ``config.fidelity`` (:mod:`radar.synth`), CA-CFAR, peaks
+and snapshots (:mod:`radar.detect`), and the truth labels of every detection.
+
+Faults (``RadarConfig.faults``)
+-------------------------------
+- ``dead_channels``: the channel's signal is zero, its noise remains.
+- ``channel_gain_db`` / ``channel_phase_deg``: the channel's signal is multiplied by
+  10^(g/20) exp(j phi). Truth labels are computed with ideal channels.
+- ``nan_channel_probability``: per frame and channel, one ADC sample becomes NaN, so that
+  channel's whole map is NaN. CFAR leaves the channel out of its sum (it still detects on the
+  others) and the snapshot keeps the NaN so that the angle verifier rejects it.
+- ``saturation_level`` (cube only): I and Q are clipped at the level times the per-rail noise
+  standard deviation.
+- ``drop_frame_probability``: the frame is lost: ``RadarFrame(dropped=True)`` with no detections.
+
+Random draws, in this order, all from the ``rng`` passed to :meth:`RadarSensor.observe`: one
+uniform for the dropped frame (only if its probability is > 0; a dropped frame draws nothing
+else), N uniforms for the NaN channels (only if their probability is > 0), one exponential per
+object for Swerling 1 (only if enabled), then the noise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from radar.config import RadarConfig
+from radar.detect import Peaks, detect, label_cells
+from radar.errors import param_error
+from radar.scene import Scene, build_scene
+from radar.synth import cell_contributions, config_windows, synthesize
+from radar.types import DetectionTruth, ObjectState, RadarFrame
+from radar.windows import ProcessingWindows
+
+__all__ = ["RadarSensor", "noise_free_map"]
+
+
+class RadarSensor:
+    """An FMCW ULA radar with a validated, immutable config.
+
+    The constructor only stores the config and precomputes the windows; every call of
+    :meth:`observe` returns a new frame and keeps no state between frames.
+    """
+
+    def __init__(self, config: RadarConfig) -> None:
+        if not isinstance(config, RadarConfig):
+            raise param_error("RadarSensor", "config", "a RadarConfig", config)
+        self._config = config
+        self._windows = config_windows(config)
+
+    @property
+    def config(self) -> RadarConfig:
+        return self._config
+
+    @property
+    def windows(self) -> ProcessingWindows:
+        return self._windows
+
+    @property
+    def noise_variance(self) -> float:
+        """Per-channel cell noise variance sum(w_r^2) sum(w_d^2) (unit per-sample noise)."""
+        return self._windows.noise_variance
+
+    def scene(self, objects: Sequence[ObjectState], *,
+              rng: np.random.Generator | None = None) -> Scene:
+        """The scatterers of ``objects`` (``rng`` only for Swerling 1)."""
+        return build_scene(objects, self._config, rng=rng)
+
+    def range_doppler_map(self, objects: Sequence[ObjectState], *,
+                          rng: np.random.Generator | None, noise: bool = True,
+                          fidelity: str | None = None,
+                          nan_channels: Sequence[bool] | np.ndarray | None = None
+                          ) -> np.ndarray:
+        """The complex map ``(P, Q, N)`` with the deterministic faults, noise if ``noise``
+        and NaN in the channels flagged by ``nan_channels`` ``(N,)``. ``fidelity`` overrides
+        ``config.fidelity``. With ``rng=None`` Swerling 1 uses the mean RCS."""
+        scene = build_scene(objects, self._config, rng=rng)
+        return synthesize(scene, self._config, self._windows, rng=rng, noise=noise,
+                          nan_channels=nan_channels, fidelity=fidelity)
+
+    def observe(self, objects: Sequence[ObjectState], *, time_s: float,
+                rng: np.random.Generator, noise: bool = True) -> RadarFrame:
+        """One radar frame of ``objects`` (ego frame) at ``time_s`` [s].
+
+        With ``noise=False`` the map is noise-free and the CFAR's training mean is floored at
+        the thermal noise level, so the detections are those a noise-free threshold at the
+        noise floor would give (deterministic apart from Swerling and the random faults).
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise param_error("RadarSensor.observe", "rng", "a numpy.random.Generator", rng)
+        if isinstance(time_s, bool) or not isinstance(time_s, (int, float)) \
+                or not math.isfinite(time_s):
+            raise param_error("RadarSensor.observe", "time_s", "a finite float", time_s)
+        cfg = self._config
+        faults = cfg.faults
+        n = cfg.array.n_antennas
+        if faults.drop_frame_probability > 0 and rng.random() < faults.drop_frame_probability:
+            return RadarFrame(time_s=float(time_s), detections=(), truths=(), dropped=True)
+        nan_channels = None
+        if faults.nan_channel_probability > 0:
+            nan_channels = rng.random(n) < faults.nan_channel_probability
+        scene = build_scene(objects, cfg, rng=rng)
+        rd_map = synthesize(scene, cfg, self._windows, rng=rng, noise=noise,
+                            nan_channels=nan_channels)
+        sigma2 = self._windows.noise_variance
+        detections, peaks = detect(rd_map, cfg.detection, cfg.waveform, sigma2,
+                                   noise_floor=None if noise else sigma2)
+        truths = self._label(scene, peaks)
+        return RadarFrame(time_s=float(time_s), detections=detections, truths=truths)
+
+    def _label(self, scene: Scene, peaks: Peaks) -> tuple[DetectionTruth, ...]:
+        contrib, scat_power = cell_contributions(scene, self._config, peaks.range_bin,
+                                                 peaks.doppler_index, self._windows)
+        return label_cells(contrib, scat_power, scene.owner, scene.object_ids,
+                           scene.azimuth_rad, scene.range_m, self._windows.noise_variance,
+                           self._config.detection)
+
+
+def noise_free_map(config: RadarConfig, objects: Sequence[ObjectState], *,
+                   fidelity: str | None = None) -> np.ndarray:
+    """Noise-free per-channel map ``(P, Q, N)`` of ``objects``: mean RCS, the deterministic
+    faults (dead channels, gain/phase, saturation), no NaN or dropped frame.
+    ``fidelity`` overrides ``config.fidelity``."""
+    return RadarSensor(config).range_doppler_map(objects, rng=None, noise=False,
+                                                 fidelity=fidelity)

@@ -1,0 +1,74 @@
+"""Range and Doppler windows, and the figures the link budget and the noise model need.
+
+All windows are *periodic* (DFT-even): w[n] = a0 - a1 cos(2 pi n / L), n = 0..L-1. Periodic
+rather than symmetric because then, on the DFT grid,
+
+- the coherent gain is exactly a0 L and the processing gain (sum w)^2 / (L sum w^2) is exact
+  (Hann 2/3 = -1.76 dB, Hamming 0.7338 = -1.34 dB, rect 1);
+- w^2 only has DFT harmonics 0, +-1, +-2, so windowed white noise is correlated between bins
+  at lags 0, +-1 and +-2 only (Hann: correlation coefficient -2/3 at lag 1, +1/6 at lag 2, 0
+  beyond). With CFAR guard cells >= 2 the cell under test is then independent of its training
+  cells in the cube fidelity (see :mod:`radar.synth`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["WINDOW_COEFFICIENTS", "window", "ProcessingWindows", "processing_windows"]
+
+# (a0, a1) of w[n] = a0 - a1 cos(2 pi n / L)
+WINDOW_COEFFICIENTS: dict[str, tuple[float, float]] = {
+    "hann": (0.5, 0.5),
+    "hamming": (0.54, 0.46),
+    "rect": (1.0, 0.0),
+}
+
+
+def window(name: str, length: int) -> np.ndarray:
+    """Periodic window ``name`` of ``length`` samples, shape ``(length,)``, read-only."""
+    if name not in WINDOW_COEFFICIENTS:
+        raise ValueError(f"unknown window {name!r}; expected one of "
+                         + ", ".join(repr(k) for k in WINDOW_COEFFICIENTS))
+    a0, a1 = WINDOW_COEFFICIENTS[name]
+    w = a0 - a1 * np.cos(2.0 * np.pi * np.arange(length) / length)
+    w.setflags(write=False)
+    return w
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProcessingWindows:
+    """The range window (Ns,) and Doppler window (M,) with their sums.
+
+    With per-sample complex noise E|n|^2 = 1, the post-FFT noise variance of every cell and
+    channel is ``noise_variance = sum(w_r^2) sum(w_d^2)``; a unit-amplitude tone on a bin centre
+    peaks at ``coherent_gain = sum(w_r) sum(w_d)``.
+    """
+
+    name: str
+    range_window: np.ndarray  # (Ns,)
+    doppler_window: np.ndarray  # (M,)
+
+    @property
+    def coherent_gain(self) -> float:
+        return float(self.range_window.sum() * self.doppler_window.sum())
+
+    @property
+    def noise_variance(self) -> float:
+        """Per-channel post-FFT cell noise variance for unit per-sample noise."""
+        return float(np.sum(self.range_window ** 2) * np.sum(self.doppler_window ** 2))
+
+    @property
+    def processing_gain(self) -> float:
+        """eta_r eta_d = (sum w_r)^2 / (Ns sum w_r^2) * (sum w_d)^2 / (M sum w_d^2)."""
+        n_s, m = self.range_window.size, self.doppler_window.size
+        return self.coherent_gain ** 2 / (n_s * m * self.noise_variance)
+
+
+def processing_windows(name: str, samples_per_chirp: int,
+                       chirps_per_frame: int) -> ProcessingWindows:
+    """Windows for a waveform: range window over the ADC samples, Doppler over the chirps."""
+    return ProcessingWindows(name=name, range_window=window(name, samples_per_chirp),
+                             doppler_window=window(name, chirps_per_frame))

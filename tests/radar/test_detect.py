@@ -1,0 +1,232 @@
+"""CA-CFAR, peak picking, interpolation, SNR and truth labels against theory."""
+
+import math
+
+import numpy as np
+import pytest
+from radar_helpers import car_at, nearest, with_
+from scipy import stats
+
+from radar.config import DetectionConfig, RadarConfig, UniformLinearArray
+from radar.detect import (
+    ca_cfar,
+    cfar_alpha,
+    find_peaks,
+    interpolate_peaks,
+    label_cells,
+    training_cell_counts,
+)
+from radar.scene import build_scene, cell_snr
+from radar.sensor import RadarSensor
+from radar.synth import fast_map
+
+CFG = RadarConfig()
+WF = CFG.waveform
+DR, DV = WF.range_resolution_m, WF.velocity_resolution_mps
+
+
+def test_default_threshold_factor():
+    # N = 4 channels, M = 21 * 13 - 5 * 5 = 248 training cells, pfa = 1e-6
+    assert training_cell_counts(CFG.detection, WF.n_range_bins)[70] == 248
+    alpha = float(cfar_alpha(1e-6, 4, 248))
+    assert alpha == pytest.approx(stats.f.ppf(1 - 1e-6, 8, 8 * 248))
+    assert 10 * math.log10(alpha) == pytest.approx(7.31, abs=0.01)
+
+
+@pytest.mark.parametrize(("guard", "train"), [((2, 2), (8, 4)), ((1, 0), (3, 2)),
+                                              ((0, 3), (1, 1))])
+def test_training_mean_matches_brute_force(guard, train):
+    cfg = DetectionConfig(guard_cells=guard, training_cells=train)
+    rng = np.random.default_rng(0)
+    rd = rng.standard_normal((30, 16, 2)) + 1j * rng.standard_normal((30, 16, 2))
+    res = ca_cfar(rd, cfg)
+    power = np.sum(np.abs(rd) ** 2, axis=2)
+    counts = training_cell_counts(cfg, 30)
+    (g_r, g_d), (t_r, t_d) = guard, train
+    for p, q in [(0, 0), (1, 15), (15, 7), (29, 3), (28, 14)]:
+        cells = [(pp, (q + dq) % 16)
+                 for pp in range(p - g_r - t_r, p + g_r + t_r + 1) if 0 <= pp < 30
+                 for dq in range(-g_d - t_d, g_d + t_d + 1)
+                 if abs(pp - p) > g_r or abs(dq) > g_d]
+        assert len(cells) == counts[p]
+        assert res.training_mean[p, q] == pytest.approx(np.mean([power[c] for c in cells]))
+        assert res.alpha[p] == pytest.approx(stats.f.ppf(1 - cfg.pfa, 4, 4 * counts[p]))
+
+
+def _false_alarm_rate(config, n_frames, seed, rows=slice(None)):
+    rng = np.random.default_rng(seed)
+    scene = build_scene([], config)
+    hits, cells = 0, 0
+    for _ in range(n_frames):
+        mask = ca_cfar(fast_map(scene, config, rng=rng), config.detection).mask[rows]
+        hits += int(mask.sum())
+        cells += mask.size
+    return hits, cells
+
+
+@pytest.mark.parametrize(("pfa", "n_antennas", "rows", "n_frames"), [
+    (1e-2, 4, slice(None), 6),
+    (1e-3, 4, slice(None), 20),
+    (1e-3, 3, slice(None), 20),
+    (1e-2, 4, np.r_[0:8, 133:141], 40),  # range-truncated edge rows: fewer training cells
+], ids=["pfa1e-2", "pfa1e-3", "pfa1e-3-n3", "edges"])
+def test_cfar_false_alarm_rate_on_noise(pfa, n_antennas, rows, n_frames):
+    config = with_(CFG, detection=DetectionConfig(pfa=pfa),
+                   array=UniformLinearArray(n_antennas=n_antennas))
+    hits, cells = _false_alarm_rate(config, n_frames, seed=7, rows=rows)
+    # binomial tolerance, 5 sigma, doubled for the correlation of neighbouring thresholds
+    tol = 10 * math.sqrt(cells * pfa * (1 - pfa))
+    assert abs(hits - cells * pfa) < tol, (hits, cells * pfa)
+
+
+@pytest.mark.slow
+def test_cfar_false_alarm_rate_default_pfa_region():
+    config = with_(CFG, detection=DetectionConfig(pfa=1e-4))
+    hits, cells = _false_alarm_rate(config, 400, seed=8)
+    assert abs(hits - cells * 1e-4) < 10 * math.sqrt(cells * 1e-4)
+
+
+@pytest.mark.slow
+def test_cube_false_alarm_rate_is_slightly_above_design():
+    # training cells are correlated by the window in the cube: documented excess
+    config = with_(CFG, fidelity="cube", detection=DetectionConfig(pfa=1e-3))
+    rng = np.random.default_rng(3)
+    sensor = RadarSensor(config)
+    hits = cells = 0
+    for _ in range(60):
+        mask = ca_cfar(sensor.range_doppler_map([], rng=rng), config.detection).mask
+        hits += int(mask.sum())
+        cells += mask.size
+    assert 1.0 < hits / (cells * 1e-3) < 1.4
+
+
+def test_plateau_gives_one_peak_and_doppler_wraps():
+    power = np.ones((10, 8))
+    power[4, 2] = power[4, 3] = 5.0  # equal plateau
+    power[6, 7] = 9.0
+    power[6, 0] = 8.0  # circular neighbour of (6, 7)
+    mask = power > 2
+    r, d = find_peaks(power, mask, min_range_bin=0)
+    assert list(zip(r.tolist(), d.tolist(), strict=True)) == [(4, 2), (6, 7)]
+    r, _ = find_peaks(power, mask, min_range_bin=5)
+    assert r.tolist() == [6]
+
+
+@pytest.mark.parametrize("offset", [-0.4, -0.13, 0.0, 0.27, 0.49])
+def test_log_parabola_is_exact_on_a_gaussian(offset):
+    x = np.arange(9)
+    prof = np.exp(-0.5 * ((x - 4 - offset) / 1.1) ** 2)
+    power = np.outer(prof, prof[::-1])  # peak at (4, 4) in both axes
+    dr, dd = interpolate_peaks(power, np.array([4]), np.array([4]))
+    assert dr[0] == pytest.approx(offset, abs=1e-12)
+    assert dd[0] == pytest.approx(-offset, abs=1e-12)
+
+
+@pytest.mark.parametrize("fidelity", ["fast", "cube"])
+@pytest.mark.parametrize(("range_m", "rate_mps", "azimuth_deg"),
+                         [(20.3, -13.37, 0.0), (61.05, 2.0, 9.0), (143.9, -31.3, -16.0),
+                          (229.0, 17.71, 4.0)])
+def test_single_target_range_and_rate_within_a_fraction_of_a_cell(fidelity, range_m, rate_mps,
+                                                                  azimuth_deg):
+    config = with_(CFG, fidelity=fidelity)
+    frame = RadarSensor(config).observe([car_at(range_m, azimuth_deg, rate_mps, rcs_dbsm=20.0)],
+                                        time_s=0.0,
+                                        rng=np.random.default_rng(12))
+    det = nearest(frame.detections, range_m)
+    # 0.15 cell: about 4 sigma of the interpolation noise at the farthest point (22 dB)
+    assert abs(det.range_m - range_m) < 0.15 * DR
+    assert abs(det.range_rate_mps - rate_mps) < 0.15 * DV
+    assert det.range_bin == round(range_m / DR)
+    assert frame.truths[frame.detections.index(det)].object_ids == (1,)
+
+
+@pytest.mark.parametrize(("fidelity", "range_bin"), [("fast", 28), ("fast", 56), ("fast", 112),
+                                                     ("cube", 56)])
+def test_measured_cell_snr_matches_the_link_budget(fidelity, range_bin):
+    range_m = range_bin * DR  # on a bin centre: no scalloping loss
+    config = with_(CFG, fidelity=fidelity)
+    sensor = RadarSensor(config)
+    rng = np.random.default_rng(range_bin)
+    snr = []
+    for _ in range(25):
+        frame = sensor.observe([car_at(range_m, 3.0, 10 * DV)], time_s=0.0, rng=rng)
+        snr.append(nearest(frame.detections, range_m).snr_linear)
+    predicted_db = 10 * math.log10(cell_snr(range_m, 10.0, config))
+    assert 10 * math.log10(np.mean(snr)) == pytest.approx(predicted_db, abs=1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("range_bin", [20, 90, 139])
+def test_measured_cell_snr_monte_carlo_long(range_bin):
+    range_m = range_bin * DR
+    sensor = RadarSensor(CFG)
+    rng = np.random.default_rng(100 + range_bin)
+    snr = [nearest(sensor.observe([car_at(range_m, -5.0, -4 * DV)], time_s=0.0,
+                                  rng=rng).detections, range_m).snr_linear
+           for _ in range(300)]
+    predicted_db = 10 * math.log10(cell_snr(range_m, 10.0, CFG))
+    assert 10 * math.log10(np.mean(snr)) == pytest.approx(predicted_db, abs=0.3)
+
+
+def _contrib(powers_db, n=4):
+    """(1, O, N) contributions with per-object powers, one scatterer per object."""
+    amp = np.sqrt(10 ** (np.asarray(powers_db) / 10))
+    c = (amp[:, None] * np.ones(n)).astype(complex)[None]
+    return c, np.abs(c[:, :, 0]) ** 2
+
+
+@pytest.mark.parametrize(("powers_db", "ids", "overlap"), [
+    ([50.0], (10,), False),
+    ([50.0, 45.0], (10, 11), True),
+    ([39.5, 50.0, 38.0], (11, 10, 12), False),  # 10.5 and 12 dB down: listed, no overlap
+    ([50.0, 49.0, 10.0], (10, 11), True),  # third is 40 dB down: below the 30 dB floor
+    ([-40.0], (), False),  # far below the noise: a false alarm has no object
+])
+def test_truth_labels_order_shares_floor_and_overlap(powers_db, ids, overlap):
+    contrib, scat_power = _contrib(powers_db)
+    o = len(powers_db)
+    (label,) = label_cells(contrib, scat_power, np.arange(o), np.arange(10, 10 + o),
+                           np.linspace(-0.1, 0.1, o), np.full(o, 50.0), 1.0, CFG.detection)
+    assert label.object_ids == ids
+    assert label.overlap is overlap
+    if ids:
+        assert sum(label.power_shares) == pytest.approx(1.0)
+        assert list(label.power_shares) == sorted(label.power_shares, reverse=True)
+
+
+def test_truth_azimuth_is_power_weighted_over_scatterers():
+    # one object, two scatterers at 0.1 and 0.3 rad with cell powers 3 : 1
+    contrib = np.ones((1, 1, 4), dtype=complex) * 2.0
+    scat_power = np.array([[3.0, 1.0]])
+    (label,) = label_cells(contrib, scat_power, np.array([0, 0]), np.array([5]),
+                           np.array([0.1, 0.3]), np.array([40.0, 44.0]), 1.0, CFG.detection)
+    assert label.azimuths_rad[0] == pytest.approx(0.15)
+    assert label.ranges_m[0] == pytest.approx(41.0)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"pfa": 0.5}, "the 'pfa' parameter of DetectionConfig must be a finite float in "
+                   "(0.0, 0.1]; got 0.5"),
+    ({"training_cells": (0, 4)}, "the 'training_cells' parameter of DetectionConfig must be a "
+                                 "pair of ints >= 1; got (0, 4)"),
+    ({"guard_cells": (2,)}, "the 'guard_cells' parameter of DetectionConfig must be a pair of "
+                            "ints >= 0; got (2,)"),
+])
+def test_detection_config_errors(kwargs, message):
+    from radar.errors import ConfigError
+    with pytest.raises(ConfigError) as err:
+        DetectionConfig(**kwargs)
+    assert str(err.value) == message
+
+
+def test_cfar_window_wider_than_the_doppler_axis_is_refused():
+    from radar.config import FmcwWaveform
+    from radar.errors import ConfigError
+    with pytest.raises(ConfigError) as err:
+        RadarConfig(waveform=FmcwWaveform(chirps_per_frame=8))
+    assert str(err.value) == (
+        "the 'detection' parameter of RadarConfig must be a config whose Doppler CFAR window "
+        "2 (guard + training) + 1 is <= chirps_per_frame = 8; got 13")
+    rd = np.ones((20, 8, 4), dtype=complex)
+    with pytest.raises(ValueError, match="fewer than the CFAR window"):
+        ca_cfar(rd, DetectionConfig(guard_cells=(1, 2), training_cells=(2, 2)))

@@ -1,0 +1,207 @@
+"""Scene model: scatterer geometry, radar equation, occlusion, Swerling, validation."""
+
+import math
+
+import numpy as np
+import pytest
+from radar_helpers import car_at, with_
+
+from radar.config import (
+    BOLTZMANN_J_PER_K,
+    SPEED_OF_LIGHT_MPS,
+    LinkBudget,
+    RadarConfig,
+    SceneModel,
+)
+from radar.errors import ConfigError
+from radar.scene import (
+    EXTENDED_WEIGHTS,
+    build_scene,
+    cell_snr,
+    per_sample_snr,
+    reference_snr_db,
+)
+from radar.types import ObjectState
+
+CFG = RadarConfig()
+EXTENDED = with_(CFG, scene=SceneModel(scatterers="extended"))
+
+
+def obj(x, y, heading=0.0, vx=0.0, vy=0.0, oid=1, **kw):
+    return ObjectState(object_id=oid, x_m=x, y_m=y, vx_mps=vx, vy_mps=vy, heading_rad=heading,
+                       **kw)
+
+
+def test_reference_snr_from_first_principles():
+    # 10 dBsm at 100 m, every factor of the radar equation written out again here
+    lam = SPEED_OF_LIGHT_MPS / 76.5e9
+    pt, g, sigma, r = 0.01, 10 ** 4.0, 10.0, 100.0
+    noise = BOLTZMANN_J_PER_K * 290.0 * 10 ** 1.2 * (256 / 19e-6)
+    snr1 = pt * g * lam**2 * sigma / ((4 * math.pi) ** 3 * r**4 * noise * 10 ** 0.5)
+    expected = 10 * math.log10(snr1 * 256 * 128 * (2 / 3) ** 2)  # periodic Hann: eta = 2/3
+    assert reference_snr_db() == pytest.approx(expected, abs=1e-9)
+    assert reference_snr_db() == pytest.approx(26.2, abs=0.05)
+
+
+@pytest.mark.parametrize(("r1", "r2", "s1", "s2", "delta_db"),
+                         [(50, 100, 10, 10, 40 * math.log10(2)), (100, 1000, 0, 0, 40.0),
+                          (80, 80, 10, 20, -10.0)])
+def test_radar_equation_scales_with_r4_and_rcs(r1, r2, s1, s2, delta_db):
+    a = per_sample_snr(r1, s1, CFG.link, CFG.waveform)
+    b = per_sample_snr(r2, s2, CFG.link, CFG.waveform)
+    assert 10 * math.log10(a / b) == pytest.approx(delta_db, abs=1e-9)
+
+
+@pytest.mark.parametrize(("window", "eta_db"), [("hann", -1.761), ("hamming", -1.344),
+                                                ("rect", 0.0)])
+def test_cell_snr_includes_integration_and_window_gains(window, eta_db):
+    cfg = with_(CFG, window=window)
+    gain_db = 10 * math.log10(cell_snr(100, 10, cfg) / per_sample_snr(100, 10, cfg.link,
+                                                                       cfg.waveform))
+    assert gain_db == pytest.approx(10 * math.log10(256 * 128) + 2 * eta_db, abs=2e-3)
+
+
+def test_link_budget_fields_move_the_reference():
+    louder = with_(CFG, link=LinkBudget(tx_power_dbm=13.0))
+    assert reference_snr_db(louder) - reference_snr_db(CFG) == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(("state", "expected_xy"), [
+    (obj(50.0, 0.0), (47.5, 0.0)),  # ahead: rear face
+    (obj(50.0, 3.5), (47.5, 3.5)),  # next lane: rear face still the widest seen
+    (obj(50.0, 0.0, heading=math.pi), (47.5, 0.0)),  # oncoming: its front face
+    (obj(1.0, 6.0), (1.0, 5.0)),  # abreast on the left: right side
+    (obj(1.0, -6.0), (1.0, -5.0)),  # abreast on the right: left side
+    (obj(50.0, 0.0, heading=math.pi / 2), (49.0, 0.0)),  # crossing: its side
+])
+def test_face_model_picks_the_widest_visible_face(state, expected_xy):
+    scene = build_scene([state], CFG)
+    assert scene.n_scatterers == 1
+    assert (scene.x_m[0], scene.y_m[0]) == pytest.approx(expected_xy)
+    assert scene.power_weight[0] == 1.0
+
+
+def test_extended_model_points_and_weights():
+    scene = build_scene([obj(50.0, 3.5)], EXTENDED)
+    assert sum(EXTENDED_WEIGHTS) == pytest.approx(1.0)
+    assert scene.power_weight == pytest.approx(EXTENDED_WEIGHTS)
+    expected = [(47.5, 3.5), (47.5, 4.5), (47.5, 2.5),  # rear centre and corners
+                (51.5, 2.5), (48.5, 2.5)]  # wheel houses on the right side (faces the radar)
+    np.testing.assert_allclose(np.stack([scene.x_m, scene.y_m], axis=1), expected, atol=1e-12)
+
+
+def test_extended_total_power_equals_the_face_model_power():
+    # weights sum to 1: incoherently the five points carry the object's RCS
+    ext = build_scene([obj(60.0, 0.0)], EXTENDED)
+    face = build_scene([obj(60.0, 0.0)], CFG)
+    r4 = (ext.range_m / face.range_m[0]) ** 4
+    assert np.sum(ext.snr_per_sample * r4) == pytest.approx(face.snr_per_sample[0])
+
+
+def test_polar_kinematics_of_a_scatterer():
+    scene = build_scene([obj(42.5, 10.0, vx=-5.0, vy=1.5)], CFG)
+    x, y = 40.0, 10.0
+    assert scene.range_m[0] == pytest.approx(math.hypot(x, y))
+    assert scene.azimuth_rad[0] == pytest.approx(math.atan2(y, x))
+    assert scene.range_rate_mps[0] == pytest.approx((x * -5.0 + y * 1.5) / math.hypot(x, y))
+
+
+@pytest.mark.parametrize(("others", "n_occ"), [
+    ([], 0),
+    ([obj(40.0, 0.0, oid=2)], 1),  # a car in between
+    ([obj(40.0, 0.0, oid=2), obj(60.0, 0.1, oid=3)], 2),  # two cars in between
+    ([obj(40.0, 3.5, oid=2)], 0),  # in the next lane: clear line of sight
+    ([obj(40.0, 0.0, heading=math.pi / 2, oid=2, width_m=0.2, length_m=0.2)], 1),
+    ([obj(120.0, 0.0, oid=2)], 0),  # behind the target
+])
+def test_occlusion_counts_and_loss(others, n_occ):
+    target = obj(80.0, 0.0, oid=1)
+    scene = build_scene([target, *others], CFG)
+    i = int(np.flatnonzero(scene.object_ids[scene.owner] == 1)[0])
+    assert scene.n_occluders[i] == n_occ
+    alone = build_scene([target], CFG).snr_per_sample[0]
+    loss_db = 10 * math.log10(alone / scene.snr_per_sample[i])
+    assert loss_db == pytest.approx(15.0 * n_occ)
+
+
+def test_touching_a_box_edge_is_not_occlusion():
+    # line of sight to (80, 0) runs along y = 0; a box whose edge lies on y = 0
+    scene = build_scene([obj(82.5, 0.0, oid=1), obj(40.0, 1.0, oid=2, width_m=2.0)], CFG)
+    assert scene.n_occluders[0] == 0
+
+
+def test_occlusion_loss_is_configurable():
+    cfg = with_(CFG, scene=SceneModel(occlusion_loss_db=6.0))
+    a = build_scene([obj(80.0, 0.0), obj(40.0, 0.0, oid=2)], cfg)
+    b = build_scene([obj(80.0, 0.0)], cfg)
+    assert 10 * math.log10(b.snr_per_sample[0] / a.snr_per_sample[0]) == pytest.approx(6.0)
+
+
+def test_scatterers_behind_the_radar_or_too_close_are_dropped():
+    scene = build_scene([obj(-30.0, 0.0, oid=1), obj(2.8, 0.0, oid=2), obj(20.0, 0.0, oid=3)],
+                        with_(CFG, scene=SceneModel(min_range_m=0.5)))
+    assert scene.n_objects == 3
+    assert set(scene.object_ids[scene.owner]) == {3}  # rear face of 2 is at 0.3 m
+    assert scene.n_scatterers == 1
+
+
+def test_scatterers_beyond_the_unambiguous_range_are_filtered():
+    far = CFG.waveform.unambiguous_range_m
+    scene = build_scene([obj(far - 1.0, 0.0, oid=1), obj(far + 3.5, 0.0, oid=2)], CFG)
+    assert scene.object_ids[scene.owner].tolist() == [1]
+
+
+def test_rcs_default_and_override():
+    a = build_scene([obj(50.0, 0.0)], CFG)
+    b = build_scene([obj(50.0, 0.0, rcs_dbsm=20.0)], CFG)
+    assert 10 * math.log10(b.snr_per_sample[0] / a.snr_per_sample[0]) == pytest.approx(10.0)
+
+
+def test_swerling1_is_exponential_per_object_and_frame():
+    cfg = with_(CFG, scene=SceneModel(swerling="swerling1"))
+    objects = [car_at(60.0, 0.0, object_id=1), car_at(60.0, 10.0, object_id=2)]
+    mean = build_scene(objects, cfg).snr_per_sample  # no rng: mean RCS
+    rng = np.random.default_rng(3)
+    ratios = np.array([build_scene(objects, cfg, rng=rng).snr_per_sample / mean
+                       for _ in range(1000)])
+    # exponential with mean 1: mean 1, variance 1, objects independent
+    assert ratios.mean(axis=0) == pytest.approx([1.0, 1.0], abs=0.13)  # 4 sigma
+    assert ratios.var(axis=0) == pytest.approx([1.0, 1.0], abs=0.36)
+    assert abs(np.corrcoef(ratios.T)[0, 1]) < 0.13
+    again = build_scene(objects, cfg, rng=np.random.default_rng(3)).snr_per_sample
+    assert again == pytest.approx(ratios[0] * mean)
+
+
+def test_scene_arrays_are_read_only():
+    scene = build_scene([obj(50.0, 0.0)], CFG)
+    with pytest.raises(ValueError):
+        scene.range_m[0] = 1.0
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"length_m": 0.0}, "the 'length_m' parameter of ObjectState (object_id=1) must be a finite "
+                        "float > 0; got 0.0"),
+    ({"x_m": math.nan}, "the 'x_m' parameter of ObjectState (object_id=1) must be a finite "
+                        "float; got nan"),
+    ({"rcs_dbsm": math.inf}, "the 'rcs_dbsm' parameter of ObjectState (object_id=1) must be "
+                             "None or a finite float; got inf"),
+])
+def test_bad_object_states_name_the_field(kwargs, message):
+    base = {"object_id": 1, "x_m": 50.0, "y_m": 0.0, "vx_mps": 0.0, "vy_mps": 0.0}
+    with pytest.raises(ConfigError) as err:
+        build_scene([ObjectState(**{**base, **kwargs})], CFG)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"scatterers": "dense"}, "the 'scatterers' parameter of SceneModel must be one of 'face', "
+                              "'extended'; got 'dense'"),
+    ({"swerling": "swerling3"}, "the 'swerling' parameter of SceneModel must be one of 'none', "
+                                "'swerling1'; got 'swerling3'"),
+    ({"occlusion_loss_db": -1.0}, "the 'occlusion_loss_db' parameter of SceneModel must be a "
+                                  "finite float in [0.0, 200.0]; got -1.0"),
+])
+def test_scene_model_errors(kwargs, message):
+    with pytest.raises(ConfigError) as err:
+        SceneModel(**kwargs)
+    assert str(err.value) == message
