@@ -22,7 +22,8 @@ demo: venv
 	$(BIN)/acc-harness demo
 
 bench: venv
-	$(BIN)/python benchmarks/radar.py
+	$(BIN)/python benchmarks/radar_angles.py
+	$(BIN)/python benchmarks/radar_synth.py
 
 lock:
 	rm -rf /tmp/acc-harness-lock && $(PYTHON) -m venv /tmp/acc-harness-lock
