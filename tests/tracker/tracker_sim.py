@@ -1,0 +1,129 @@
+"""Test-only simulation of objects, an ego on a circular arc and a polar radar.
+
+Independent of the tracker's own model code on purpose: the ego pose is the closed-form arc
+at absolute time t (not a composition of per-frame steps), and measurements are computed
+from world coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracker import Measurement
+
+
+@dataclass(frozen=True)
+class RadarNoise:
+    """Measurement noise standard deviations."""
+
+    range_std_m: float = 0.2
+    azimuth_std_rad: float = np.deg2rad(1.0)
+    range_rate_std_mps: float = 0.1
+
+    def covariance(self, with_angle: bool = True) -> np.ndarray:
+        if with_angle:
+            return np.diag([self.range_std_m**2, self.azimuth_std_rad**2,
+                            self.range_rate_std_mps**2])
+        return np.diag([self.range_std_m**2, self.range_rate_std_mps**2])
+
+
+def ego_pose(t_s: float, speed_mps: float, yaw_rate_rps: float) -> tuple[np.ndarray, float]:
+    """World position (2,) and heading [rad] of an ego that started at the origin heading +x
+    and drives at constant speed and yaw rate."""
+    if yaw_rate_rps == 0.0:
+        return np.array([speed_mps * t_s, 0.0]), 0.0
+    psi = yaw_rate_rps * t_s
+    r = speed_mps / yaw_rate_rps
+    return np.array([r * np.sin(psi), r * (1.0 - np.cos(psi))]), psi
+
+
+def world_to_ego(state_w: np.ndarray, t_s: float, speed_mps: float, yaw_rate_rps: float
+                 ) -> np.ndarray:
+    """World states (N, 4) [X, Y, VX, VY] -> ego-frame states (N, 4), over-ground velocity."""
+    pos, psi = ego_pose(t_s, speed_mps, yaw_rate_rps)
+    c, s = np.cos(psi), np.sin(psi)
+    rot_t = np.array([[c, s], [-s, c]])  # R(-psi)
+    out = np.empty_like(state_w)
+    out[:, :2] = (state_w[:, :2] - pos) @ rot_t.T
+    out[:, 2:] = state_w[:, 2:] @ rot_t.T
+    return out
+
+
+def cwna_q(dt_s: float, q: float) -> np.ndarray:
+    i2 = np.eye(2)
+    return q * np.block([[dt_s**3 / 3 * i2, dt_s**2 / 2 * i2], [dt_s**2 / 2 * i2, dt_s * i2]])
+
+
+def simulate_world(initial_w: np.ndarray, n_frames: int, dt_s: float, q: float,
+                   rng: np.random.Generator) -> np.ndarray:
+    """World CV trajectories with CWNA noise of density q: shape (n_frames, N, 4)."""
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt_s
+    qd = cwna_q(dt_s, q)
+    out = np.empty((n_frames,) + initial_w.shape)
+    out[0] = initial_w
+    chol = np.linalg.cholesky(qd) if q else np.zeros((4, 4))
+    for k in range(1, n_frames):
+        noise = rng.normal(size=initial_w.shape) @ chol.T
+        out[k] = out[k - 1] @ f.T + noise
+    return out
+
+
+def polar(state_e: np.ndarray, ego_speed_mps: float) -> np.ndarray:
+    """Noise-free [range, azimuth, range_rate] of ego-frame states (N, 4) -> (N, 3)."""
+    x, y = state_e[:, 0], state_e[:, 1]
+    r = np.hypot(x, y)
+    rr = (x * (state_e[:, 2] - ego_speed_mps) + y * state_e[:, 3]) / r
+    return np.stack([r, np.arctan2(y, x), rr], axis=1)
+
+
+def detections(
+    state_e: np.ndarray,
+    t_s: float,
+    ego_speed_mps: float,
+    noise: RadarNoise,
+    rng: np.random.Generator,
+    *,
+    p_detect: float = 1.0,
+    clutter_rate: float = 0.0,
+    clutter_range_m: tuple[float, float] = (5.0, 150.0),
+    clutter_azimuth_rad: float = np.deg2rad(45.0),
+    clutter_range_rate_mps: float = 30.0,
+    drop_angle: bool = False,
+) -> tuple[list[Measurement], list[int]]:
+    """Noisy measurements of the objects (each detected with p_detect) plus Poisson clutter
+    uniform in range, azimuth and range rate. Returns the measurements and, per measurement,
+    the object index (-1 for clutter)."""
+    sig = np.array([noise.range_std_m, noise.azimuth_std_rad, noise.range_rate_std_mps])
+    out: list[Measurement] = []
+    labels: list[int] = []
+    truth = polar(state_e, ego_speed_mps) if state_e.shape[0] else np.zeros((0, 3))
+    detected = rng.random(truth.shape[0]) < p_detect
+    noisy = truth + rng.normal(size=truth.shape) * sig
+    for i in np.flatnonzero(detected):
+        out.append(_make(noisy[i], noise, t_s, drop_angle))
+        labels.append(int(i))
+    n_clutter = rng.poisson(clutter_rate) if clutter_rate > 0 else 0
+    for _ in range(n_clutter):
+        zc = np.array([
+            rng.uniform(*clutter_range_m),
+            rng.uniform(-clutter_azimuth_rad, clutter_azimuth_rad),
+            rng.uniform(-clutter_range_rate_mps, clutter_range_rate_mps),
+        ])
+        out.append(_make(zc, noise, t_s, drop_angle))
+        labels.append(-1)
+    return out, labels
+
+
+def _make(z: np.ndarray, noise: RadarNoise, t_s: float, drop_angle: bool) -> Measurement:
+    return Measurement.with_std(
+        range_m=float(z[0]),
+        azimuth_rad=None if drop_angle else float(z[1]),
+        range_rate_mps=float(z[2]),
+        range_std_m=noise.range_std_m,
+        azimuth_std_rad=None if drop_angle else noise.azimuth_std_rad,
+        range_rate_std_mps=noise.range_rate_std_mps,
+        time_s=t_s,
+    )

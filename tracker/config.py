@@ -1,0 +1,124 @@
+"""Tracker configuration: one frozen, keyword-only, validated dataclass.
+
+Defaults are for a 77 GHz front radar at 20 Hz on a highway; every default is a named
+constant with its unit so that it can be cited.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tracker._validate import check_float, check_int
+
+__all__ = [
+    "DEFAULT_ACCEL_PSD_M2PS3",
+    "DEFAULT_CONFIRM_HITS",
+    "DEFAULT_CONFIRM_WINDOW",
+    "DEFAULT_DELETE_MISSES",
+    "DEFAULT_GATE_PROBABILITY",
+    "DEFAULT_INIT_TANGENTIAL_VELOCITY_STD_MPS",
+    "DEFAULT_MAX_POSITION_STD_M",
+    "TrackerConfig",
+]
+
+# Spectral density q of the continuous white-noise acceleration, per axis. sqrt(q * 1 s)
+# = 1.4 m/s: the velocity random walk accumulated in one second, enough for the gentle
+# accelerations and lane changes of highway traffic; hard braking is outside this
+# constant-velocity model's comfort zone (a CA or IMM option would cover it).
+DEFAULT_ACCEL_PSD_M2PS3 = 2.0  # m^2/s^3
+# Probability that the true measurement falls inside the chi-square gate.
+DEFAULT_GATE_PROBABILITY = 0.999
+# M-of-N confirmation: M hits within the first N frames of a track (birth frame included).
+# At 20 Hz, 3 of 4 confirms a real object after 100 ms at the earliest and tolerates one
+# missed detection on the way; a clutter track needs two more gated false alarms.
+DEFAULT_CONFIRM_HITS = 3  # hits (M)
+DEFAULT_CONFIRM_WINDOW = 4  # frames (N)
+# A confirmed track is deleted after this many consecutive missed frames (0.3 s at 20 Hz).
+DEFAULT_DELETE_MISSES = 6  # frames
+# Any track is deleted when the standard deviation of its position along its worst axis
+# (sqrt of the largest eigenvalue of the 2x2 position covariance) exceeds this.
+DEFAULT_MAX_POSITION_STD_M = 20.0  # m
+# At birth one measurement gives the radial velocity only; the tangential (cross-range)
+# relative velocity gets a zero-mean prior with this standard deviation.
+DEFAULT_INIT_TANGENTIAL_VELOCITY_STD_MPS = 10.0  # m/s
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class TrackerConfig:
+    """Configuration of :class:`tracker.MultiTargetTracker`.
+
+    Attributes:
+        accel_psd_m2ps3: spectral density q [m²/s³] of the continuous white-noise
+            acceleration (CWNA) process noise, per axis, > 0.
+        gate_probability: probability P_G in (0, 1) that the true measurement lies inside the
+            gate; the gate is chi-square with as many degrees of freedom as the measurement
+            has components (3 with azimuth, 2 without).
+        confirm_hits: M of the M-of-N confirmation, int in [1, confirm_window].
+        confirm_window: N of the M-of-N confirmation [frames], int >= 1.
+        delete_misses: consecutive missed frames after which a confirmed track is deleted,
+            int >= 1.
+        max_position_std_m: position standard deviation [m] (worst axis) above which any
+            track is deleted and no track is started, > 0.
+        init_tangential_velocity_std_mps: prior standard deviation [m/s] of the tangential
+            relative velocity of a new track, > 0.
+        ego_speed_std_mps: standard deviation [m/s] of the ego speed error, >= 0; propagated
+            into the prediction covariance (0 when the ego motion is exact, as in
+            simulation).
+        ego_yaw_rate_std_rps: standard deviation [rad/s] of the ego yaw-rate error, >= 0;
+            propagated like ``ego_speed_std_mps``. Its effect grows with range.
+    """
+
+    accel_psd_m2ps3: float = DEFAULT_ACCEL_PSD_M2PS3
+    gate_probability: float = DEFAULT_GATE_PROBABILITY
+    confirm_hits: int = DEFAULT_CONFIRM_HITS
+    confirm_window: int = DEFAULT_CONFIRM_WINDOW
+    delete_misses: int = DEFAULT_DELETE_MISSES
+    max_position_std_m: float = DEFAULT_MAX_POSITION_STD_M
+    init_tangential_velocity_std_mps: float = DEFAULT_INIT_TANGENTIAL_VELOCITY_STD_MPS
+    ego_speed_std_mps: float = 0.0
+    ego_yaw_rate_std_rps: float = 0.0
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+
+        def fset(field: str, value: object) -> None:
+            object.__setattr__(self, field, value)
+
+        fset("accel_psd_m2ps3", check_float(name, "accel_psd_m2ps3", self.accel_psd_m2ps3, low=0))
+        fset(
+            "gate_probability",
+            check_float(name, "gate_probability", self.gate_probability, low=0, high=1),
+        )
+        window = check_int(name, "confirm_window", self.confirm_window, low=1)
+        fset("confirm_window", window)
+        fset(
+            "confirm_hits",
+            check_int(
+                name, "confirm_hits", self.confirm_hits, low=1, high=window,
+                high_name="confirm_window",
+            ),
+        )
+        fset("delete_misses", check_int(name, "delete_misses", self.delete_misses, low=1))
+        fset(
+            "max_position_std_m",
+            check_float(name, "max_position_std_m", self.max_position_std_m, low=0),
+        )
+        fset(
+            "init_tangential_velocity_std_mps",
+            check_float(
+                name,
+                "init_tangential_velocity_std_mps",
+                self.init_tangential_velocity_std_mps,
+                low=0,
+            ),
+        )
+        fset(
+            "ego_speed_std_mps",
+            check_float(name, "ego_speed_std_mps", self.ego_speed_std_mps, low=0, low_open=False),
+        )
+        fset(
+            "ego_yaw_rate_std_rps",
+            check_float(
+                name, "ego_yaw_rate_std_rps", self.ego_yaw_rate_std_rps, low=0, low_open=False
+            ),
+        )
