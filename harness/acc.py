@@ -1,0 +1,205 @@
+"""Adaptive cruise control: lead selection in the predicted ego path and a constant-time-gap
+controller with the ISO 15622 limits.
+
+Limits (ISO 15622:2018, Intelligent transport systems - Adaptive cruise control systems -
+Performance requirements and test procedures, clause on control strategy, as commonly cited):
+
+=================================  ==============  ==============  ==========================
+quantity                           v <= 5 m/s      v >= 20 m/s     between
+=================================  ==============  ==============  ==========================
+max automatic deceleration         5.0 m/s^2       3.5 m/s^2       linear in v
+max automatic acceleration         4.0 m/s^2       2.0 m/s^2       linear in v
+max jerk (rate of deceleration)    5.0 m/s^3       2.5 m/s^3       linear in v
+=================================  ==============  ==============  ==========================
+
+The standard averages deceleration over 2 s and jerk over 1 s; this controller enforces the
+limits instantaneously, which is stricter. Time gaps: ISO 15622 requires tau_min >= 0.8 s and
+at least one selectable gap in [1.5, 2.2] s; the default is 1.8 s.
+
+Control law (constant time gap, e.g. Milanes & Shladover 2014 for the structure):
+
+    gap_error  = gap - (d0 + tau v)
+    a_follow   = K_GAP gap_error + K_REL (v_lead - v)
+    a_cruise   = K_SPEED (v_set - v)
+    a_demand   = min(a_cruise, a_follow)            (a_follow only with a lead)
+    a_cmd      = jerk-limited clamp of a_demand to [-a_dec_max(v), a_acc_max(v)]
+
+A takeover request (TOR) is raised when a_demand < -a_dec_max(v): the situation needs more
+braking than ACC may command. Requests are counted on their rising edge.
+
+Lead selection. The predicted ego path is the circular arc of curvature kappa = yaw_rate / v
+(straight when v < 1 m/s): y_path(x) = kappa x^2 / 2. A target is in path when
+|y - y_path(x)| is below the corridor half-width. Hysteresis against flicker: the current lead
+stays selected while it is inside the wider *exit* corridor; a new candidate must be inside the
+narrower *enter* corridor for ``enter_frames`` consecutive frames before it is selected.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from radar.errors import check_int, check_real
+
+__all__ = [
+    "LeadCandidate",
+    "AccConfig",
+    "LeadSelectorConfig",
+    "LeadSelector",
+    "AccCommand",
+    "ConstantTimeGapAcc",
+    "AccController",
+    "iso15622_limits",
+]
+
+V_LOW_MPS = 5.0  # [m/s] ISO 15622 low-speed corner
+V_HIGH_MPS = 20.0  # [m/s] ISO 15622 high-speed corner
+DECEL_LIMIT_LOW_MPS2 = 5.0  # [m/s^2]
+DECEL_LIMIT_HIGH_MPS2 = 3.5  # [m/s^2]
+ACCEL_LIMIT_LOW_MPS2 = 4.0  # [m/s^2]
+ACCEL_LIMIT_HIGH_MPS2 = 2.0  # [m/s^2]
+JERK_LIMIT_LOW_MPS3 = 5.0  # [m/s^3]
+JERK_LIMIT_HIGH_MPS3 = 2.5  # [m/s^3]
+
+
+def iso15622_limits(speed_mps: float) -> tuple[float, float, float]:
+    """(max deceleration [m/s^2] > 0, max acceleration [m/s^2], max jerk [m/s^3]) at a speed,
+    linear between 5 and 20 m/s."""
+    f = min(max((speed_mps - V_LOW_MPS) / (V_HIGH_MPS - V_LOW_MPS), 0.0), 1.0)
+    return (DECEL_LIMIT_LOW_MPS2 + f * (DECEL_LIMIT_HIGH_MPS2 - DECEL_LIMIT_LOW_MPS2),
+            ACCEL_LIMIT_LOW_MPS2 + f * (ACCEL_LIMIT_HIGH_MPS2 - ACCEL_LIMIT_LOW_MPS2),
+            JERK_LIMIT_LOW_MPS3 + f * (JERK_LIMIT_HIGH_MPS3 - JERK_LIMIT_LOW_MPS3))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LeadCandidate:
+    """A target the ACC may follow: a confirmed track, or a true object for the oracle.
+
+    ``x_m, y_m`` is the point nearest to the ego (a track's reflection point, a true car's
+    rear face centre) in the ego frame with the origin at the radar; ``speed_mps`` its
+    over-ground speed along the ego's heading.
+    """
+
+    target_id: int
+    x_m: float
+    y_m: float
+    speed_mps: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class LeadSelectorConfig:
+    enter_half_width_m: float = 1.6  # [m] a 3.75-4 m lane less a margin for a 2 m wide car
+    exit_half_width_m: float = 2.2  # [m] hysteresis: the lead is kept while inside this
+    enter_frames: int = 3  # frames a new candidate must be in path before it is selected
+    max_range_m: float = 200.0  # [m]
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        check_real(owner, "enter_half_width_m", self.enter_half_width_m, low=0.1, high=5.0)
+        check_real(owner, "exit_half_width_m", self.exit_half_width_m,
+                   low=self.enter_half_width_m, high=6.0)
+        check_int(owner, "enter_frames", self.enter_frames, minimum=1, maximum=100)
+        check_real(owner, "max_range_m", self.max_range_m, low=1.0)
+
+
+def path_offset_m(x_m: np.ndarray | float, y_m: np.ndarray | float, speed_mps: float,
+                  yaw_rate_rps: float) -> np.ndarray:
+    """Lateral distance [m] of points from the predicted ego arc y = kappa x^2 / 2."""
+    kappa = yaw_rate_rps / speed_mps if speed_mps > 1.0 else 0.0
+    x = np.asarray(x_m, dtype=float)
+    return np.asarray(y_m, dtype=float) - 0.5 * kappa * x * x
+
+
+class LeadSelector:
+    """Stateful lead selection with hysteresis; one instance per run."""
+
+    def __init__(self, config: LeadSelectorConfig | None = None) -> None:
+        self.config = config or LeadSelectorConfig()
+        self._lead_id: int | None = None
+        self._streak: dict[int, int] = {}
+
+    def select(self, candidates: tuple[LeadCandidate, ...], *, speed_mps: float,
+               yaw_rate_rps: float) -> LeadCandidate | None:
+        cfg = self.config
+        ahead = [c for c in candidates if 0.0 < c.x_m <= cfg.max_range_m]
+        offsets = {c.target_id: abs(float(path_offset_m(c.x_m, c.y_m, speed_mps,
+                                                        yaw_rate_rps))) for c in ahead}
+        entering = [c for c in ahead if offsets[c.target_id] < cfg.enter_half_width_m]
+        self._streak = {c.target_id: self._streak.get(c.target_id, 0) + 1 for c in entering}
+        eligible = [c for c in entering if self._streak[c.target_id] >= cfg.enter_frames]
+        current = next((c for c in ahead if c.target_id == self._lead_id
+                        and offsets[c.target_id] < cfg.exit_half_width_m), None)
+        # A closer eligible candidate takes over (a cut-in); otherwise keep the current lead.
+        best = min(eligible, key=lambda c: c.x_m, default=None)
+        if current is not None and (best is None or best.x_m >= current.x_m):
+            chosen = current
+        else:
+            chosen = best
+        self._lead_id = chosen.target_id if chosen is not None else None
+        return chosen
+
+
+@dataclass(frozen=True, kw_only=True)
+class AccConfig:
+    set_speed_mps: float = 30.0  # [m/s]
+    time_gap_s: float = 1.8  # [s] tau
+    standstill_gap_m: float = 5.0  # [m] d0, bumper to bumper at rest
+    k_gap: float = 0.25  # [1/s^2] gap-error gain
+    k_rel: float = 0.8  # [1/s] relative-speed gain
+    k_speed: float = 0.4  # [1/s] cruise speed gain
+    dt_s: float = 0.05  # [s] control period (20 Hz)
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        check_real(owner, "set_speed_mps", self.set_speed_mps, low=0.0, high=70.0)
+        check_real(owner, "time_gap_s", self.time_gap_s, low=0.8, high=4.0)
+        check_real(owner, "standstill_gap_m", self.standstill_gap_m, low=0.5, high=30.0)
+        check_real(owner, "k_gap", self.k_gap, low=0.0, high=5.0, low_open=True)
+        check_real(owner, "k_rel", self.k_rel, low=0.0, high=10.0, low_open=True)
+        check_real(owner, "k_speed", self.k_speed, low=0.0, high=10.0, low_open=True)
+        check_real(owner, "dt_s", self.dt_s, low=0.0, high=1.0, low_open=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AccCommand:
+    accel_mps2: float  # [m/s^2] what the ACC commands, after limits
+    demand_mps2: float  # [m/s^2] what the law asks for, before limits
+    lead_id: int | None
+    gap_m: float  # [m] NaN without a lead
+    takeover_request: bool  # demand beyond the deceleration limit
+
+
+class AccController(Protocol):
+    """Pipeline stage: ego state + lead -> acceleration command."""
+
+    def command(self, *, speed_mps: float, previous_accel_mps2: float,
+                lead: LeadCandidate | None) -> AccCommand: ...
+
+
+class ConstantTimeGapAcc:
+    """The constant-time-gap law with ISO 15622 limits. Stateless: the caller passes the
+    previous command (for the jerk limit), so the oracle can be evaluated on the same state."""
+
+    def __init__(self, config: AccConfig | None = None) -> None:
+        self.config = config or AccConfig()
+
+    def command(self, *, speed_mps: float, previous_accel_mps2: float,
+                lead: LeadCandidate | None) -> AccCommand:
+        cfg = self.config
+        v = max(speed_mps, 0.0)
+        demand = cfg.k_speed * (cfg.set_speed_mps - v)
+        gap = math.nan
+        if lead is not None:
+            gap = lead.x_m
+            gap_error = gap - (cfg.standstill_gap_m + cfg.time_gap_s * v)
+            demand = min(demand, cfg.k_gap * gap_error + cfg.k_rel * (lead.speed_mps - v))
+        decel_max, accel_max, jerk_max = iso15622_limits(v)
+        limited = min(max(demand, -decel_max), accel_max)
+        step = jerk_max * cfg.dt_s
+        limited = min(max(limited, previous_accel_mps2 - step), previous_accel_mps2 + step)
+        return AccCommand(accel_mps2=float(limited), demand_mps2=float(demand),
+                          lead_id=None if lead is None else lead.target_id, gap_m=float(gap),
+                          takeover_request=bool(demand < -decel_max))

@@ -1,0 +1,107 @@
+"""ACC: physical outcomes of the control law, ISO 15622 limits, takeover requests, lead
+selection with hysteresis."""
+
+import math
+
+import pytest
+
+from harness.acc import (
+    AccConfig,
+    ConstantTimeGapAcc,
+    LeadCandidate,
+    LeadSelector,
+    LeadSelectorConfig,
+    iso15622_limits,
+)
+from radar.errors import ConfigError
+
+DT_S = 0.05  # [s]
+
+
+def simulate(acc, *, v0, gap0, lead_speed, seconds, lead_decel=0.0, lead_stop_at=0.0):
+    """Point-mass ego and lead, explicit Euler at 20 Hz; returns time series."""
+    v, gap, a_prev, vl = v0, gap0, 0.0, lead_speed
+    out = []
+    for _ in range(int(seconds / DT_S)):
+        cmd = acc.command(speed_mps=v, previous_accel_mps2=a_prev,
+                          lead=LeadCandidate(target_id=1, x_m=gap, y_m=0.0, speed_mps=vl))
+        out.append((v, gap, cmd))
+        a_prev = cmd.accel_mps2
+        v = max(v + a_prev * DT_S, 0.0)
+        vl = max(vl - lead_decel * DT_S, lead_stop_at)
+        gap += (vl - v) * DT_S
+    return out
+
+
+@pytest.mark.parametrize(("lead_speed", "tau"), [(25.0, 1.8), (15.0, 1.2), (30.0, 2.2)])
+def test_settles_at_time_gap_behind_a_steady_lead(lead_speed, tau):
+    cfg = AccConfig(set_speed_mps=35.0, time_gap_s=tau)
+    out = simulate(ConstantTimeGapAcc(cfg), v0=lead_speed + 3, gap0=80.0, lead_speed=lead_speed,
+                   seconds=90.0)
+    v, gap, _ = out[-1]
+    assert v == pytest.approx(lead_speed, abs=0.01)
+    assert gap == pytest.approx(cfg.standstill_gap_m + tau * lead_speed, abs=0.1)
+
+
+def test_cruises_at_set_speed_without_a_lead():
+    acc = ConstantTimeGapAcc(AccConfig(set_speed_mps=30.0))
+    v, a = 20.0, 0.0
+    for _ in range(int(60 / DT_S)):
+        a = acc.command(speed_mps=v, previous_accel_mps2=a, lead=None).accel_mps2
+        v += a * DT_S
+    assert v == pytest.approx(30.0, abs=0.01)
+
+
+def test_iso_limits_hold_and_hard_lead_braking_raises_a_takeover_request():
+    out = simulate(ConstantTimeGapAcc(AccConfig(set_speed_mps=30.0)), v0=30.0, gap0=59.0,
+                   lead_speed=30.0, seconds=12.0, lead_decel=8.0)
+    prev = 0.0
+    for v, _, cmd in out:
+        decel_max, accel_max, jerk_max = iso15622_limits(v)
+        assert -decel_max - 1e-12 <= cmd.accel_mps2 <= accel_max + 1e-12
+        assert abs(cmd.accel_mps2 - prev) <= jerk_max * DT_S + 1e-12
+        prev = cmd.accel_mps2
+    assert any(cmd.takeover_request for _, _, cmd in out)
+
+
+@pytest.mark.parametrize(("speed", "expected"), [
+    (0.0, (5.0, 4.0, 5.0)), (5.0, (5.0, 4.0, 5.0)), (12.5, (4.25, 3.0, 3.75)),
+    (20.0, (3.5, 2.0, 2.5)), (40.0, (3.5, 2.0, 2.5)),
+])
+def test_iso15622_limit_table(speed, expected):
+    assert iso15622_limits(speed) == pytest.approx(expected)
+
+
+def cand(i, x, y):
+    return LeadCandidate(target_id=i, x_m=x, y_m=y, speed_mps=20.0)
+
+
+def test_lead_needs_enter_frames_and_is_kept_inside_the_exit_corridor():
+    sel = LeadSelector(LeadSelectorConfig(enter_frames=3))
+    picks = [sel.select((cand(1, 40.0, 0.5),), speed_mps=25.0, yaw_rate_rps=0.0)
+             for _ in range(3)]
+    assert [p and p.target_id for p in picks] == [None, None, 1]
+    # Drifting to 1.9 m: outside the enter corridor (1.6) but inside the exit one (2.2): kept.
+    assert sel.select((cand(1, 40.0, 1.9),), speed_mps=25.0, yaw_rate_rps=0.0).target_id == 1
+    assert sel.select((cand(1, 40.0, 2.5),), speed_mps=25.0, yaw_rate_rps=0.0) is None
+
+
+def test_closer_cut_in_takes_over_and_curvature_bends_the_corridor():
+    sel = LeadSelector(LeadSelectorConfig(enter_frames=1))
+    assert sel.select((cand(1, 60.0, 0.0),), speed_mps=25.0, yaw_rate_rps=0.0).target_id == 1
+    both = (cand(1, 60.0, 0.0), cand(2, 30.0, 0.3))
+    assert sel.select(both, speed_mps=25.0, yaw_rate_rps=0.0).target_id == 2
+    # On a left curve of radius 500 m the lane centre at 60 m is 3.6 m to the left.
+    sel = LeadSelector(LeadSelectorConfig(enter_frames=1))
+    curve = (cand(3, 60.0, 60.0**2 / 1000.0),)
+    assert sel.select(curve, speed_mps=25.0, yaw_rate_rps=25.0 / 500.0).target_id == 3
+    sel = LeadSelector(LeadSelectorConfig(enter_frames=1))
+    assert sel.select(curve, speed_mps=25.0, yaw_rate_rps=0.0) is None
+
+
+def test_config_errors_use_the_template():
+    with pytest.raises(ConfigError) as info:
+        AccConfig(time_gap_s=0.5)
+    assert str(info.value) == ("the 'time_gap_s' parameter of AccConfig must be a finite float "
+                               "in [0.8, 4.0]; got 0.5")
+    assert math.isfinite(AccConfig().time_gap_s)
