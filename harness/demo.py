@@ -64,8 +64,9 @@ def format_demo(result: DemoResult) -> str:
     lines.append(f"gate: K > {cfg.k_threshold_db:.2f} dB and pair-angle std < "
                  f"{cfg.std_threshold_deg:.2f} deg (radar/data/default_thresholds.json)")
     lines.append(f"{len(result.frame.detections)} detection(s):")
-    for rep, truth in zip(result.processed.reports, result.frame.truths, strict=True):
+    for rep in result.processed.reports:
         det = result.frame.detections[rep.detection_index]
+        truth = result.frame.truths[rep.detection_index]
         verdict = "reliable" if rep.reliable else "UNRELIABLE -> recompute"
         lines.append(f"  range {rep.range_m:7.2f} m  range rate {rep.range_rate_mps:+6.2f} m/s  "
                      f"SNR {det.snr_db:5.1f} dB  truth: objects {list(truth.object_ids)}"

@@ -34,6 +34,7 @@ BOLTZMANN_J_PER_K = 1.380649e-23  # [J/K]
 REFERENCE_TEMPERATURE_K = 290.0  # [K] standard noise temperature
 
 __all__ = [
+    "antenna_power_gain",
     "UniformLinearArray",
     "FmcwWaveform",
     "LinkBudget",
@@ -201,14 +202,32 @@ class SceneModel:
     swerling: str = "none"  # "none" | "swerling1" (exponential power per frame)
     occlusion_loss_db: float = 15.0  # [dB] per occluding vehicle box on the line of sight
     min_range_m: float = 0.5  # [m] scatterers closer than this are ignored
+    # Antenna pattern (one way, the same on transmit and receive), a flat-top super-Gaussian
+    # g_dB(theta) = max(-3 (theta / beam_3db_deg)^8, sidelobe_floor_db): 24 deg puts the 3 dB
+    # point beyond the +-19 deg FOV (-0.46 dB one way at its edge) and falls to the floor by
+    # about 36 deg, so cars beside the ego do not blind the array. 0 switches it off.
+    beam_3db_deg: float = 24.0  # [deg] one-way 3 dB half-width, 0 = isotropic
+    sidelobe_floor_db: float = -30.0  # [dB] one way
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
         check_choice(owner, "scatterers", self.scatterers, ("face", "extended"))
+        check_real(owner, "beam_3db_deg", self.beam_3db_deg, low=0.0, high=90.0)
+        check_real(owner, "sidelobe_floor_db", self.sidelobe_floor_db, low=-100.0, high=0.0)
         check_real(owner, "rcs_car_dbsm", self.rcs_car_dbsm, low=-30.0, high=60.0)
         check_choice(owner, "swerling", self.swerling, ("none", "swerling1"))
         check_real(owner, "occlusion_loss_db", self.occlusion_loss_db, low=0.0, high=200.0)
         check_real(owner, "min_range_m", self.min_range_m, low=0.0)
+
+
+def antenna_power_gain(azimuth_rad: np.ndarray | float, scene: SceneModel) -> np.ndarray:
+    """Two-way (transmit x receive) power gain of the antenna pattern, linear, shape of the
+    input. 1 everywhere when ``scene.beam_3db_deg == 0``."""
+    theta = np.abs(np.degrees(np.asarray(azimuth_rad, dtype=float)))
+    if scene.beam_3db_deg == 0:
+        return np.ones_like(theta)
+    one_way_db = np.maximum(-3.0 * (theta / scene.beam_3db_deg) ** 8, scene.sidelobe_floor_db)
+    return 10.0 ** (2.0 * one_way_db / 10.0)
 
 
 @dataclass(frozen=True, kw_only=True)

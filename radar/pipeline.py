@@ -12,6 +12,13 @@ verify + react         given       given       ML angle when reliable, else the 
 resolve everything     None        given       the resolver's, on every detection
 =====================  ==========  ==========  ================================================
 
+Field of view. Real sensors report only what lies inside their field of view, but a car
+beside the ego still returns a strong echo through the pattern's sidelobes. Estimating its
+angle inside the FOV only would clip it to the FOV edge: a ghost that walks into the ego's
+path as the car draws level. So every detection is first located by ML over the whole
+unambiguous region (+-90 deg at d = lambda/2) and dropped (counted in ``outside_fov``) when
+that angle lies outside the FOV; only the rest go through the angle chain.
+
 Measurement accuracy. Range and range rate come from interpolating a windowed DFT peak; the
 CRB of a tone's frequency in bins is 3 / (2 pi^2 SNR) for a rectangular window (SNR after
 integration, here the non-coherent sum of N channels). The Hann window widens the main lobe
@@ -29,7 +36,7 @@ import numpy as np
 
 from radar.bounds import single_source_crb_rad2
 from radar.config import FmcwWaveform, UniformLinearArray
-from radar.estimate import AngleEstimator
+from radar.estimate import AngleEstimator, ml_angles
 from radar.resolve import AngleHypothesis, Resolver
 from radar.types import Detection, RadarFrame
 from radar.verify import Verifier
@@ -74,6 +81,7 @@ class ProcessedFrame:
 
     time_s: float
     reports: tuple[AngleReport, ...]
+    outside_fov: int  # detections located outside the field of view and not reported
     verifier_calls: int  # snapshots verified
     flagged: int  # snapshots the verifier called unreliable
     resolver_calls: int
@@ -105,19 +113,29 @@ class AngleProcessor:
                                            spacing_wavelengths=self.array.spacing_wavelengths))
         return (AngleHypothesis(azimuth, max(var, MIN_ANGLE_SIGMA_RAD**2)),)
 
+    def _in_fov(self, snaps: np.ndarray) -> np.ndarray:
+        d = self.array.spacing_wavelengths
+        visible_deg = math.degrees(math.asin(min(1.0, 1.0 / (2.0 * d))))
+        wide = ml_angles(snaps, spacing_wavelengths=d, fov_deg=visible_deg)
+        # NaN (broken snapshot) stays in: the verifier flags it with a reason code.
+        return ~(np.abs(wide) > math.radians(self.array.fov_deg))
+
     def process(self, frame: RadarFrame) -> ProcessedFrame:
-        dets = frame.detections
         n = self.array.n_antennas
-        snaps = (np.stack([d.snapshot for d in dets]) if dets
-                 else np.zeros((0, n), dtype=complex))
         t0 = time.perf_counter()
+        all_snaps = (np.stack([d.snapshot for d in frame.detections]) if frame.detections
+                     else np.zeros((0, n), dtype=complex))
+        keep = np.nonzero(self._in_fov(all_snaps))[0]
+        index = [int(i) for i in keep]
+        dets = [frame.detections[i] for i in index]
+        snaps = all_snaps[keep]
         ml = self.estimator.estimate(snaps)
         t1 = time.perf_counter()
         verdict = self.verifier.verify(snaps) if self.verifier is not None and dets else None
         t2 = time.perf_counter()
         reports = []
         resolver_calls, flagged, resolver_time = 0, 0, 0.0
-        for i, det in enumerate(dets):
+        for i, (det_index, det) in enumerate(zip(index, dets, strict=True)):
             reliable = None if verdict is None else bool(verdict.reliable[i])
             call = self.resolver is not None and (self.verifier is None or not reliable)
             if call:
@@ -131,12 +149,13 @@ class AngleProcessor:
             flagged += reliable is False
             sig_r, sig_rr = measurement_sigmas(det, self.waveform, n)
             reports.append(AngleReport(
-                detection_index=i, range_m=det.range_m, range_rate_mps=det.range_rate_mps,
+                detection_index=det_index, range_m=det.range_m, range_rate_mps=det.range_rate_mps,
                 range_sigma_m=sig_r, range_rate_sigma_mps=sig_rr, ml_azimuth_rad=float(ml[i]),
                 k_db=math.nan if verdict is None else float(verdict.k_db[i]),
                 angle_std_deg=math.nan if verdict is None else float(verdict.angle_std_deg[i]),
                 reliable=reliable, resolver_called=call, angles=angles))
         return ProcessedFrame(time_s=frame.time_s, reports=tuple(reports),
+                              outside_fov=len(frame.detections) - len(dets),
                               verifier_calls=0 if verdict is None else len(dets),
                               flagged=flagged, resolver_calls=resolver_calls,
                               estimator_time_s=t1 - t0, verifier_time_s=t2 - t1,

@@ -87,6 +87,7 @@ from radar.config import (
     LinkBudget,
     RadarConfig,
     SceneModel,
+    antenna_power_gain,
 )
 from radar.errors import param_error
 from radar.types import ObjectState
@@ -336,7 +337,8 @@ def build_scene(objects: Sequence[ObjectState], config: RadarConfig, *,
         rate = (sx * vx + sy * vy) / rng_m
     snr1 = (per_sample_snr(rng_m, tab["rcs_dbsm"][owner], config.link, config.waveform)
             * weight * fluctuation[owner]
-            * 10.0 ** (-scene_model.occlusion_loss_db * n_occ / 10.0))
+            * 10.0 ** (-scene_model.occlusion_loss_db * n_occ / 10.0)
+            * antenna_power_gain(np.arctan2(sy, sx), scene_model))
     return Scene(object_ids=_frozen(tab["object_id"]), owner=_frozen(owner.astype(np.int64)),
                  x_m=_frozen(sx), y_m=_frozen(sy), range_m=_frozen(rng_m),
                  azimuth_rad=_frozen(np.arctan2(sy, sx)), range_rate_mps=_frozen(rate),

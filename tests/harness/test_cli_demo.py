@@ -12,8 +12,9 @@ from harness.demo import run_demo
 
 def test_demo_flags_the_twin_overlap_and_resolves_both_cars():
     result = run_demo(seed=7)
-    overlaps = [(rep, tr) for rep, tr in zip(result.processed.reports, result.frame.truths,
-                                              strict=True) if tr.overlap]
+    overlaps = [(rep, result.frame.truths[rep.detection_index])
+                for rep in result.processed.reports
+                if result.frame.truths[rep.detection_index].overlap]
     assert len(overlaps) == 1
     rep, truth = overlaps[0]
     assert set(truth.object_ids) == {1, 2}

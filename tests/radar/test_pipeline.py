@@ -97,3 +97,13 @@ def test_measurement_sigmas_follow_snr_down_to_the_floor(snr_db, floor):
                                                              * 4))
     assert sig_r == pytest.approx(expected_bins * WAVEFORM.range_resolution_m)
     assert sig_v == pytest.approx(expected_bins * WAVEFORM.velocity_resolution_mps)
+
+
+def test_detections_located_outside_the_fov_are_not_reported():
+    # A car at 40 deg would be clipped to the 19 deg FOV edge by an FOV-limited search.
+    proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY))
+    out = proc.process(frame(detection(math.radians(40.0)), detection(math.radians(15.0)),
+                             detection(math.radians(-60.0))))
+    assert [r.detection_index for r in out.reports] == [1]
+    assert out.outside_fov == 2
+    assert out.reports[0].angles[0].azimuth_rad == pytest.approx(math.radians(15.0))

@@ -205,3 +205,30 @@ def test_scene_model_errors(kwargs, message):
     with pytest.raises(ConfigError) as err:
         SceneModel(**kwargs)
     assert str(err.value) == message
+
+
+@pytest.mark.parametrize(("azimuth_deg", "expected_db"), [
+    (0.0, 0.0),
+    (19.0, -2 * 3.0 * (19.0 / 24.0) ** 8),  # FOV edge: under 1 dB two way
+    (24.0, -6.0),  # the one-way 3 dB point
+    (60.0, -60.0),  # beside the ego: the two-way sidelobe floor
+])
+def test_antenna_pattern_two_way_gain(azimuth_deg, expected_db):
+    from radar.config import SceneModel, antenna_power_gain
+    got = antenna_power_gain(np.radians(azimuth_deg), SceneModel())
+    assert 10 * np.log10(got) == pytest.approx(expected_db, abs=1e-9)
+    assert antenna_power_gain(np.radians(azimuth_deg), SceneModel(beam_3db_deg=0.0)) == 1.0
+
+
+def test_car_beside_the_ego_is_attenuated_by_the_pattern():
+    from radar.config import RadarConfig, SceneModel
+    from radar.scene import build_scene
+    from radar.types import ObjectState
+    beside = [ObjectState(object_id=1, x_m=4.0, y_m=4.0, vx_mps=0.0, vy_mps=0.0)]
+    with_pattern = build_scene(beside, RadarConfig())
+    flat = build_scene(beside, RadarConfig(scene=SceneModel(beam_3db_deg=0.0)))
+    ratio_db = 10 * np.log10(with_pattern.snr_per_sample / flat.snr_per_sample)
+    az = np.degrees(with_pattern.azimuth_rad)
+    expected = 2 * np.maximum(-3.0 * (np.abs(az) / 24.0) ** 8, -30.0)
+    np.testing.assert_allclose(ratio_db, expected, atol=1e-9)
+    assert np.all(ratio_db < -20.0)
