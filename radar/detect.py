@@ -18,12 +18,12 @@ Z = (1/M) sum X_i ~ Gamma(M N) / M, so X / Z ~ F(2N, 2MN) exactly. The CUT is de
 
     X > alpha Z,   alpha = F^-1(1 - pfa; 2N, 2MN)        (scipy.stats.f.ppf)
 
-which gives the design false-alarm probability ``pfa`` per cell exactly for the ``fast``
-fidelity (iid cell noise). With the defaults (N = 4, M = 248, pfa = 1e-6) alpha = 5.39
-(7.3 dB). In the ``cube`` fidelity the window correlates noise at lags <= 2 bins only, so with
-guard cells >= 2 the CUT is still independent of its training cells, but the training cells
-are correlated with each other; Z then fluctuates more and the measured false-alarm rate is
-somewhat above ``pfa`` (see the tests).
+which gives the design false-alarm probability ``pfa`` per cell exactly on independent cells.
+With the defaults (N = 4, M = 248, pfa = 1e-6) alpha = 5.39 (7.3 dB). The window correlates
+the noise of both fidelities at lags <= 2 bins only, so with guard cells >= 2 the CUT is still
+independent of its training cells, but the training cells are correlated with each other; Z
+then fluctuates more and the measured false-alarm rate is about 1.13 x ``pfa`` (see the
+tests).
 
 Peaks, interpolation, snapshot
 ------------------------------

@@ -28,13 +28,14 @@ Fidelities
   (a matrix product over scatterers), which is exact for this separable model.
 - :func:`fast_map`: each scatterer's windowed range response (P,) and Doppler response (Q,)
   are computed directly (a batched FFT of one windowed tone per scatterer), combined per channel
-  with the steering vector and channel gains by one matrix product over scatterers; then iid
-  complex Gaussian noise of variance sigma^2 per cell and channel.
+  with the steering vector and channel gains by one matrix product over scatterers; then
+  noise drawn per cell with the cube's joint law (:func:`windowed_noise`).
 
 Noise-free, both are the same sums evaluated in a different order and agree to ~1e-15 of the
-peak. With noise they agree in distribution per cell but not jointly: the cube's windowed noise
-is correlated between neighbouring bins (Hann: coefficient -2/3 at +-1 bin and +1/6 at +-2 bins
-on each axis, zero beyond), ``fast``'s is independent from cell to cell.
+peak. With noise they have the same joint Gaussian statistics: per-cell variance sigma^2 and
+the window's correlation between neighbouring bins (Hann: coefficient -2/3 at +-1 bin and
++1/6 at +-2 bins on each axis, zero beyond), which ``fast`` reproduces exactly with a 3-tap
+filter per axis on iid draws (the DFT of a periodic a0 - a1 cos window is that filter).
 
 Randomness: every function takes an explicit ``numpy.random.Generator``; noise is drawn only
 when ``noise=True``.
@@ -48,7 +49,7 @@ import numpy as np
 
 from radar.config import RadarConfig
 from radar.scene import Scene
-from radar.windows import ProcessingWindows, processing_windows
+from radar.windows import WINDOW_COEFFICIENTS, ProcessingWindows, processing_windows
 
 __all__ = [
     "NAN_SAMPLE_INDEX",
@@ -138,6 +139,31 @@ def _complex_normal(rng: np.random.Generator, shape: tuple[int, ...],
     return z
 
 
+def windowed_noise(rng: np.random.Generator, windows: ProcessingWindows, n_range_bins: int,
+                   n_channels: int) -> np.ndarray:
+    """Post-FFT noise of the cube, drawn without the cube: ``(P, M, N)`` complex.
+
+    For a periodic window w[n] = a0 - a1 cos(2 pi n / L), the DFT of windowed white noise is
+    exactly the 3-tap filter W[k] = a0 Z[k] - (a1 / 2) (Z[k-1] + Z[k+1]) applied to Z, the DFT
+    of the white noise, whose bins are iid CN(0, L). Drawing Z per cell and filtering along
+    range (linear, bins -1..P) and Doppler (circular) gives the same joint Gaussian law as the
+    cube's noise: the per-cell variance sum(w_r^2) sum(w_d^2) and the correlation between
+    neighbouring bins (Hann: -2/3 at lag 1, +1/6 at lag 2), at the cost of two extra rows.
+    """
+    ns, m = windows.range_window.size, windows.doppler_window.size
+    a0_r, a1_r = WINDOW_COEFFICIENTS[windows.name]
+    a0_d, a1_d = a0_r, a1_r  # one window name for both axes
+    circular_range = n_range_bins + 2 > ns
+    rows = ns if circular_range else n_range_bins + 2
+    z = _complex_normal(rng, (rows, m, n_channels), float(ns * m))
+    if a1_d:
+        z = a0_d * z - (0.5 * a1_d) * (np.roll(z, 1, axis=1) + np.roll(z, -1, axis=1))
+    if circular_range:
+        out = a0_r * z - (0.5 * a1_r) * (np.roll(z, 1, axis=0) + np.roll(z, -1, axis=0))
+        return out[:n_range_bins]
+    return a0_r * z[1:-1] - (0.5 * a1_r) * (z[:-2] + z[2:])
+
+
 def _check_rng(rng: object, noise: bool) -> None:
     if noise and not isinstance(rng, np.random.Generator):
         raise TypeError(f"a numpy.random.Generator is needed to draw noise; got {rng!r}")
@@ -200,7 +226,8 @@ def fast_map(scene: Scene, config: RadarConfig, windows: ProcessingWindows | Non
              rng: np.random.Generator | None, noise: bool = True,
              nan_channels: Sequence[bool] | np.ndarray | None = None) -> np.ndarray:
     """``fast`` fidelity: per-scatterer range and Doppler responses combined per channel,
-    plus iid cell noise of variance sum(w_r^2) sum(w_d^2); ``(P, Q, N)`` complex.
+    plus cell noise with the cube's joint statistics (:func:`windowed_noise`); ``(P, Q, N)``
+    complex.
 
     A channel flagged in ``nan_channels`` ``(N,)`` becomes NaN everywhere, as one NaN ADC sample
     does through the FFTs. ADC saturation cannot be modelled here (no samples);
@@ -218,7 +245,7 @@ def fast_map(scene: Scene, config: RadarConfig, windows: ProcessingWindows | Non
     b = (dd[:, :, None] * h[:, None, :]).reshape(scene.n_scatterers, q * n)
     out = (rr.T @ b).reshape(p, q, n)
     if noise:
-        out += _complex_normal(rng, (p, q, n), windows.noise_variance)
+        out += windowed_noise(rng, windows, p, n)
     nan_mask = _nan_mask(nan_channels, n)
     if nan_mask.any():
         out[:, :, nan_mask] = complex(np.nan, np.nan)

@@ -230,3 +230,20 @@ def test_cfar_window_wider_than_the_doppler_axis_is_refused():
     rd = np.ones((20, 8, 4), dtype=complex)
     with pytest.raises(ValueError, match="fewer than the CFAR window"):
         ca_cfar(rd, DetectionConfig(guard_cells=(1, 2), training_cells=(2, 2)))
+
+
+def test_cfar_threshold_is_exact_on_independent_cells():
+    """With independent cells X / mean(training) ~ F(2N, 2MN) exactly, so the false-alarm
+    rate must match pfa tightly (5 sigma = 8 % here). A threshold from F(2N, 2M) (forgetting
+    the N channels of the training cells) is 16 % off at pfa 1e-3 and fails this."""
+    pfa = 1e-3
+    config = with_(CFG, detection=DetectionConfig(pfa=pfa))
+    rng = np.random.default_rng(11)
+    hits = cells = 0
+    for _ in range(200):
+        shape = (config.waveform.n_range_bins, config.waveform.chirps_per_frame, 4)
+        iid = (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) / math.sqrt(2)
+        mask = ca_cfar(iid, config.detection).mask
+        hits += int(mask.sum())
+        cells += mask.size
+    assert abs(hits - cells * pfa) < 5 * math.sqrt(cells * pfa), (hits, cells * pfa)

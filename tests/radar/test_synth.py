@@ -115,13 +115,19 @@ def test_noise_variance_per_cell_matches_the_window_sums(fidelity):
     assert abs(np.mean(maps)) < 0.02 * math.sqrt(win.noise_variance)
 
 
-@pytest.mark.parametrize(("fidelity", "lag1", "lag2"),
-                         [("fast", 0.0, 0.0), ("cube", -2 / 3, 1 / 6)])
-def test_noise_correlation_between_bins(fidelity, lag1, lag2):
-    # documented: the cube's Hann-windowed noise is correlated at lags 1 and 2, fast's is not
+@pytest.mark.parametrize("fidelity", ["fast", "cube"])
+@pytest.mark.parametrize(("window_name", "lag1", "lag2"), [
+    ("hann", -2 / 3, 1 / 6),
+    # Hamming: -a0 a1 / (a0^2 + a1^2 / 2), (a1^2 / 4) / (a0^2 + a1^2 / 2)
+    ("hamming", -0.54 * 0.46 / (0.54**2 + 0.46**2 / 2), 0.46**2 / 4 / (0.54**2 + 0.46**2 / 2)),
+    ("rect", 0.0, 0.0),
+])
+def test_noise_correlation_between_bins(fidelity, window_name, lag1, lag2):
+    # both fidelities: windowed noise is correlated at lags 1 and 2 and independent beyond
+    cfg = with_(CFG, window=window_name)
     rng = np.random.default_rng(1)
-    scene = build_scene([], CFG)
-    rd = np.stack([(fast_map if fidelity == "fast" else cube_map)(scene, CFG, rng=rng)
+    scene = build_scene([], cfg)
+    rd = np.stack([(fast_map if fidelity == "fast" else cube_map)(scene, cfg, rng=rng)
                    for _ in range(3)])
     var = np.mean(np.abs(rd) ** 2)
     for axis in (1, 2):  # range and Doppler
