@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from radar.config import UniformLinearArray
-from radar.errors import check_int
+from radar.errors import ConfigError, check_int, check_real
 
 __all__ = ["ml_angles", "AngleEstimator", "MlAngleEstimator", "steering_matrix"]
 
@@ -47,6 +47,8 @@ def ml_angles(snapshots: np.ndarray, *, spacing_wavelengths: float, fov_deg: flo
     The search is restricted to |theta| <= fov_deg. Non-finite snapshots give NaN.
     """
     check_int("ml_angles", "oversampling", oversampling, minimum=2)
+    check_real("ml_angles", "spacing_wavelengths", spacing_wavelengths, low=0.0, low_open=True)
+    check_real("ml_angles", "fov_deg", fov_deg, low=0.0, high=90.0, low_open=True)
     r = _check_snapshots(snapshots)
     n = r.shape[-1]
     batch_shape = r.shape[:-1]
@@ -100,7 +102,8 @@ class MlAngleEstimator:
 
     def __init__(self, array: UniformLinearArray, *, oversampling: int = 8) -> None:
         if not isinstance(array, UniformLinearArray):
-            raise TypeError(f"array must be a UniformLinearArray; got {type(array).__name__}")
+            raise ConfigError(f"the 'array' parameter of MlAngleEstimator must be a "
+                              f"UniformLinearArray; got {array!r}")
         self.array = array
         self.oversampling = check_int(type(self).__name__, "oversampling", oversampling,
                                       minimum=2)

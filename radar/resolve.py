@@ -27,6 +27,11 @@ the single-source residual ||P_1^perp r||^2 / (sigma^2/2), about chi-square(3) u
 their errors are larger than for N >= 4 at the same SNR, but the Fisher matrix stays
 regular and the CRB is finite; the tests exercise N = 3 and report its resolution rate.
 
+Cost. Every :class:`Resolution` carries its wall time; the angle chain
+(:class:`radar.pipeline.AngleProcessor`) counts calls and sums their times per frame, which is
+what the tracker-load comparison reads. Resolvers themselves keep no counters (results are
+values).
+
 Variances. Recomputed angles carry the diagonal of the two-source deterministic CRB
 (:func:`radar.bounds.deterministic_crb`) evaluated at the estimates, floored at
 ``(min_sigma_deg)^2``. ``inflate`` keeps the single-source ML angle and widens its variance to
@@ -287,6 +292,13 @@ def _single_sigma2(array: UniformLinearArray, azimuth_rad: float, snapshot: np.n
                                         spacing_wavelengths=array.spacing_wavelengths))
 
 
+def _check_array(owner: str, array: object) -> UniformLinearArray:
+    if not isinstance(array, UniformLinearArray):
+        raise ConfigError(f"the 'array' parameter of {owner} must be a UniformLinearArray; "
+                          f"got {array!r}")
+    return array
+
+
 def _check_call(array: UniformLinearArray, snapshot: np.ndarray,
                 noise_variance: float) -> np.ndarray:
     r = np.asarray(snapshot, dtype=complex)
@@ -304,9 +316,10 @@ class TwoSourceResolver:
 
     def __init__(self, array: UniformLinearArray, config: ResolverConfig | None = None) -> None:
         config = config or ResolverConfig()
-        if not isinstance(array, UniformLinearArray):
-            raise ConfigError(f"the 'array' parameter of TwoSourceResolver must be a "
-                              f"UniformLinearArray; got {array!r}")
+        _check_array("TwoSourceResolver", array)
+        if not isinstance(config, ResolverConfig):
+            raise ConfigError(f"the 'config' parameter of TwoSourceResolver must be a "
+                              f"ResolverConfig; got {config!r}")
         self.array = array
         self.config = config
         self._grid = _Grid(array, config.grid_step_deg, config.min_separation_beamwidths)
@@ -346,7 +359,7 @@ class DropResolver:
     reaction = "drop"
 
     def __init__(self, array: UniformLinearArray) -> None:
-        self.array = array
+        self.array = _check_array("DropResolver", array)
 
     def resolve(self, snapshot: np.ndarray, *, ml_azimuth_rad: float,
                 noise_variance: float) -> Resolution:
@@ -361,7 +374,7 @@ class InflateResolver:
     reaction = "inflate"
 
     def __init__(self, array: UniformLinearArray) -> None:
-        self.array = array
+        self.array = _check_array("InflateResolver", array)
 
     def resolve(self, snapshot: np.ndarray, *, ml_azimuth_rad: float,
                 noise_variance: float) -> Resolution:

@@ -17,14 +17,17 @@ transpose, R is the standard forward-backward averaged covariance: Hermitian and
 semi-definite, so its singular values are its (real, non-negative) eigenvalues. For one
 target, r_k = s e^{j omega k} gives r_b = e^{-j omega (N-1)} (s^*/s) r, parallel to r, so R
 has rank exactly 1 and l_2 = 0: K = +inf, whatever the angle. With a plain transpose,
-R = r r^T (1 + c^2)/2 with |c| = 1 depending on the angle, and its only singular value
-|1 + c^2| ||r||^2 / 2 vanishes when omega (N-1) = pi/2 (mod pi): the test would fail on single
-targets at those angles (``tests/radar/test_verify.py`` shows it).
+R = r r^T (1 + c^2)/2 with c = e^{-j omega (N-1)} s^*/s, and its only singular value
+|1 + c^2| ||r||^2 / 2 vanishes when 2 arg(s) + omega (N-1) = pi/2 (mod pi): the test would
+fail on single targets of those angles and phases (``tests/radar/test_verify.py`` shows it
+for a real amplitude at omega (N-1) = pi/2).
 
 Eigenvalues. R has rank <= 2 and its non-zero eigenvalues are those of the 2 x 2 Gram
 matrix of [r, r_b] / sqrt(2), i.e. (||r||^2 +- |r^H r_b|) / 2. ``method="closed"`` (the
-default) uses that; ``method="svd"`` builds R and takes its singular values, as the patent
-does, and is kept as the reference.
+default) uses that for l1 and, to avoid cancellation at large K, computes l2 from the
+product l1 l2 with Lagrange's identity; ``method="svd"`` builds R and takes its singular
+values, as the patent does, and is kept as the reference (it agrees to 1e-9 of l1; for l2
+far below l1 the closed form is the more accurate of the two).
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ import numpy as np
 
 from radar.config import UniformLinearArray, ambiguity_free_pairs
 from radar.errors import ConfigError, check_choice, check_real
+
+CANCELLATION_RATIO = 1e-6  # l2 / l1 below this is recomputed without cancellation
 
 __all__ = [
     "Reason",
@@ -106,9 +111,25 @@ def forward_backward_eigenvalues(snapshots: np.ndarray, *, method: str = "closed
     # r^H r_b = sum_k conj(r_k) conj(r_{N-1-k}) = conj(sum_k r_k r_{N-1-k})
     cross = np.abs(np.sum(r * r[..., ::-1], axis=-1))
     out = np.zeros(r.shape[:-1] + (n,), dtype=float)
-    out[..., 0] = 0.5 * (energy + cross)
-    # Rounding can push the difference of two nearly equal numbers below zero: clamp.
+    l1 = 0.5 * (energy + cross)
+    out[..., 0] = l1
     out[..., 1] = np.maximum(0.5 * (energy - cross), 0.0)
+    # (||r||^2 - |r^H r_b|)/2 loses its digits to cancellation when l2 << l1 (K above about
+    # 60 dB). There, use the product instead: l1 l2 = (||r||^4 - |r^H r_b|^2)/4, which by
+    # Lagrange's identity is sum_{j<k} |r_j r_b,k - r_k r_b,j|^2 / 4, a sum of non-negative
+    # terms. Rows are scaled to unit peak first so the fourth powers cannot underflow.
+    risky = out[..., 1] <= CANCELLATION_RATIO * l1
+    if np.any(risky):
+        rr = r[risky]
+        peak = np.max(np.abs(rr), axis=-1)
+        scale = np.where(peak > 0, peak, 1.0)[:, None]
+        rs, rbs = rr / scale, r_b[risky] / scale
+        j, k = np.triu_indices(n, k=1)
+        det4 = np.sum(np.abs(rs[:, j] * rbs[:, k] - rs[:, k] * rbs[:, j]) ** 2, axis=-1)
+        l1s = 0.5 * (np.sum(np.abs(rs) ** 2, axis=-1) + np.abs(np.sum(rs * rs[:, ::-1], axis=-1)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            l2s = np.where(l1s > 0, 0.25 * det4 / np.where(l1s > 0, l1s, 1.0), 0.0)
+        out[risky, 1] = l2s * scale[:, 0] ** 2
     return out
 
 
@@ -121,14 +142,20 @@ def verify_snapshots(snapshots: np.ndarray, *, spacing_wavelengths: float, fov_d
     :class:`Reason` code. A geometry with fewer than two ambiguity-free pairs is a
     :class:`ConfigError`, since the spread of one angle is meaningless.
     """
+    owner = "verify_snapshots"
+    check_real(owner, "spacing_wavelengths", spacing_wavelengths, low=0.0, low_open=True)
+    check_real(owner, "fov_deg", fov_deg, low=0.0, high=90.0, low_open=True, high_open=True)
+    check_real(owner, "k_threshold_db", k_threshold_db)
+    check_real(owner, "std_threshold_deg", std_threshold_deg)
     r = _as_snapshots(snapshots)
     n = r.shape[-1]
     pairs = ambiguity_free_pairs(n, spacing_wavelengths, fov_deg)
     if len(pairs) < 2:
         raise ConfigError(
-            f"the verifier needs at least two ambiguity-free antenna pairs; fov_deg={fov_deg} "
-            f"with spacing_wavelengths={spacing_wavelengths} gives {len(pairs)} "
-            f"(inequality (5): sin(FOV) <= 1 / (2 |p-q| d))")
+            f"the 'fov_deg' parameter of verify_snapshots must leave at least two "
+            f"ambiguity-free antenna pairs (inequality (5): sin(FOV) <= 1 / (2 |p-q| d)); got "
+            f"fov_deg={fov_deg} with spacing_wavelengths={spacing_wavelengths}, "
+            f"{len(pairs)} pair(s)")
 
     finite = np.all(np.isfinite(r), axis=-1)
     safe = np.where(finite[..., None], r, 0.0)

@@ -122,7 +122,7 @@ class Measurement(_ArrayValue):
         range_m: range [m] from the radar, > 0.
         azimuth_rad: azimuth [rad], ``atan2(y, x)``, positive to the left; ``None`` when the
             radar dropped an unreliable angle (the verifier's ``drop`` reaction). Values
-            outside (-pi, pi] are wrapped by the tracker.
+            outside [-pi, pi) are wrapped by the tracker.
         range_rate_mps: range rate [m/s], positive receding.
         covariance: measurement noise covariance; shape (3, 3) over
             ``[range_m, azimuth_rad, range_rate_mps]`` (units m², m·rad, rad², m²/s², ...)

@@ -17,9 +17,10 @@ def test_shipped_thresholds_are_reproduced_by_their_command():
     shipped = load_thresholds()
     again = calibrate(seed=shipped["seed"], array=UniformLinearArray(**shipped["array"]),
                       spec=CalibrationSpec(**shipped["spec"]))
-    assert again["k_threshold_db"] == shipped["k_threshold_db"], (
+    # 1e-6: the file rounds to 6 decimals; BLAS or CPU differences stay far below that.
+    assert again["k_threshold_db"] == pytest.approx(shipped["k_threshold_db"], abs=1e-6), (
         "regenerate with: " + shipped["command"])
-    assert again["std_threshold_deg"] == shipped["std_threshold_deg"]
+    assert again["std_threshold_deg"] == pytest.approx(shipped["std_threshold_deg"], abs=1e-6)
     cfg = default_verifier_config()
     assert cfg.k_threshold_db == shipped["k_threshold_db"]
 

@@ -115,6 +115,34 @@ def test_boundary_pair_is_kept_with_slack():
     # sin(30 deg) = 1/2 = 1/(2 * 2 * 0.5) up to rounding: |p-q| = 2 pairs sit on the boundary.
     pairs = ambiguity_free_pairs(4, 0.5, 30.0)
     assert pairs == ((1, 2), (1, 3), (2, 3), (2, 4), (3, 4))
+    # Here sin(FOV) exceeds 1 / (2 d) by one rounding step (1.1e-16): kept only by the slack.
+    assert math.sin(math.radians(49.25094562252961)) > 1 / (2 * 0.66)
+    assert ambiguity_free_pairs(2, 0.66, 49.25094562252961) == ((1, 2),)
+
+
+@pytest.mark.parametrize("theta_deg", [3.0, -11.0])
+def test_small_l2_is_accurate_where_the_difference_formula_cancels(theta_deg):
+    """Gaussian-integer snapshot close to a steering vector: l2 / l1 ~ 1e-17 (K ~ 170 dB).
+    l1 l2 = (||r||^4 - |sum_k r_k r_{N-1-k}|^2) / 4 is computed exactly in integers."""
+    omega = math.pi * math.sin(math.radians(theta_deg))
+    parts = [(round(1e8 * math.cos(omega * k)), round(1e8 * math.sin(omega * k)))
+             for k in range(4)]
+    r = np.array([complex(a, b) for a, b in parts])
+    energy = sum(a * a + b * b for a, b in parts)
+    c_re = sum(parts[k][0] * parts[3 - k][0] - parts[k][1] * parts[3 - k][1] for k in range(4))
+    c_im = sum(parts[k][0] * parts[3 - k][1] + parts[k][1] * parts[3 - k][0] for k in range(4))
+    det4 = energy**2 - (c_re**2 + c_im**2)  # exact
+    l1 = (energy + math.sqrt(c_re**2 + c_im**2)) / 2
+    l2_exact = det4 / (4 * l1)
+    assert 0 < l2_exact < 1e-15 * l1
+    eig = forward_backward_eigenvalues(r)
+    assert eig[0] == pytest.approx(l1, rel=1e-12)
+    # The 2x2 minors are differences of products near 1e16 (1 ulp = 2) that leave ~1e8: 1e-8
+    # relative. The difference formula (||r||^2 - |r^H r_b|)/2 is off by ~1 ulp of 4e16,
+    # i.e. hundreds of times l2 itself.
+    assert eig[1] == pytest.approx(l2_exact, rel=1e-6)
+    naive = 0.5 * (energy - math.sqrt(c_re**2 + c_im**2))
+    assert naive != pytest.approx(l2_exact, rel=1e-6)
 
 
 def test_std_is_population_std():
@@ -167,9 +195,29 @@ def test_too_few_pairs_is_a_config_error_naming_fov_and_spacing():
     assert str(info.value) == ("the 'array' parameter of AngleVerifier must leave at least two "
                                "ambiguity-free antenna pairs; got fov_deg=30.0 with "
                                "spacing_wavelengths=2.0")
-    with pytest.raises(ConfigError, match="fov_deg=30.0 with spacing_wavelengths=2.0"):
+    with pytest.raises(ConfigError) as info:
         verify_snapshots(np.ones(4, complex), spacing_wavelengths=2.0, fov_deg=30.0,
                          k_threshold_db=0.2, std_threshold_deg=1.0)
+    assert str(info.value) == (
+        "the 'fov_deg' parameter of verify_snapshots must leave at least two ambiguity-free "
+        "antenna pairs (inequality (5): sin(FOV) <= 1 / (2 |p-q| d)); got fov_deg=30.0 with "
+        "spacing_wavelengths=2.0, 0 pair(s)")
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    (dict(fov_deg=0.0), "the 'fov_deg' parameter of verify_snapshots must be a finite float in "
+                        "(0.0, 90.0); got 0.0"),
+    (dict(k_threshold_db=float("nan")), "the 'k_threshold_db' parameter of verify_snapshots "
+                                        "must be a finite float; got nan"),
+    (dict(spacing_wavelengths=-0.5), "the 'spacing_wavelengths' parameter of verify_snapshots "
+                                     "must be a finite float > 0.0; got -0.5"),
+])
+def test_verify_snapshots_validates_its_keywords(kwargs, message):
+    args = dict(spacing_wavelengths=0.5, fov_deg=19.0, k_threshold_db=0.2,
+                std_threshold_deg=1.0) | kwargs
+    with pytest.raises(ConfigError) as info:
+        verify_snapshots(np.ones(4, complex), **args)
+    assert str(info.value) == message
 
 
 def test_verifier_config_rejects_bad_thresholds():
