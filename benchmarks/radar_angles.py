@@ -36,7 +36,7 @@ def snapshots(rng: np.random.Generator, batch: int, n: int) -> np.ndarray:
 def bench_verifier(rng: np.random.Generator, batch: int = 20000) -> None:
     print(f"verifier eigenvalues, batch of {batch} snapshots")
     print(f"{'N':>3} {'closed [Msnap/s]':>17} {'svd [Msnap/s]':>14} {'ratio':>7} "
-          f"{'full gate [Msnap/s]':>20}")
+          f"{'full gate [Msnap/s]':>20} {'gate/svd':>9}")
     for n in (3, 4, 6, 8):
         r = snapshots(rng, batch, n)
         t_closed = median_time(lambda r=r: forward_backward_eigenvalues(r))
@@ -46,7 +46,8 @@ def bench_verifier(rng: np.random.Generator, batch: int = 20000) -> None:
             r, spacing_wavelengths=0.5, fov_deg=fov, k_threshold_db=20.0,
             std_threshold_deg=1.5))
         print(f"{n:>3} {batch / t_closed / 1e6:>17.2f} {batch / t_svd / 1e6:>14.3f} "
-              f"{t_svd / t_closed:>7.1f} {batch / t_gate / 1e6:>20.2f}")
+              f"{t_svd / t_closed:>7.1f} {batch / t_gate / 1e6:>20.2f} "
+              f"{t_svd / t_gate:>9.1f}")
 
 
 def bench_ml(rng: np.random.Generator, batch: int = 20000) -> None:

@@ -26,6 +26,7 @@ from harness.acc import AccConfig, ConstantTimeGapAcc, LeadCandidate, LeadSelect
 from harness.overrides import apply_radar_overrides
 from harness.policies import POLICIES, build_angle_processor
 from radar.config import RadarConfig
+from radar.pipeline import ProcessedFrame
 from radar.sensor import RadarSensor
 from radar.types import ObjectState
 from radar.verify import VerifierConfig
@@ -37,7 +38,7 @@ from tracker.multitarget import MultiTargetTracker
 from tracker.types import EgoMotion, Measurement, Track
 
 __all__ = ["RunSpec", "FrameRecord", "EpisodeLog", "run_episode", "run_open_loop",
-           "truth_reference_point", "LEAD_RELEVANT_RANGE_M"]
+           "to_measurements", "truth_reference_point", "LEAD_RELEVANT_RANGE_M"]
 
 LEAD_RELEVANT_RANGE_M = 150.0  # [m] a true in-path lead farther than this is not "missed"
 TRACK_TO_TRUTH_GATE_M = 4.0  # [m] a track within this of a true reflection point is that object
@@ -158,7 +159,11 @@ def _track_truth(track: Track, points: dict[int, tuple[float, float]]) -> int | 
     return best
 
 
-def _measurements(processed, time_s: float) -> list[Measurement]:
+def to_measurements(processed: ProcessedFrame, time_s: float) -> list[Measurement]:
+    """Tracker measurements from the angle chain: one per angle hypothesis (a split detection
+    gives two that compete in association), or one without azimuth when the angle was
+    dropped. Standard deviations: range and range rate from the SNR, azimuth from the
+    hypothesis (CRB, two-source CRB, or the inflated variance)."""
     out = []
     for rep in processed.reports:
         hyps = rep.angles if rep.angles else (None,)
@@ -223,7 +228,7 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
             timing["estimator_s"] += processed.estimator_time_s
             timing["verifier_s"] += processed.verifier_time_s
             timing["resolver_s"] += processed.resolver_time_s
-            meas = _measurements(processed, t)
+            meas = to_measurements(processed, t)
             t2 = time.perf_counter()
             step = tracker.step(meas, t, EgoMotion(speed_mps=state.ego.speed_mps,
                                                    yaw_rate_rps=state.ego.yaw_rate_radps))

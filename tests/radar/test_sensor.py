@@ -8,16 +8,13 @@ from radar_helpers import adjacent_phase_angles_deg, car_at, nearest, with_
 
 from radar.config import RadarConfig, SceneModel, UniformLinearArray
 from radar.errors import ConfigError
+from radar.estimate import ml_angles
 from radar.sensor import RadarSensor
 from radar.types import ObjectState, RadarFrame
 
 CFG = RadarConfig()
 WF = CFG.waveform
 
-try:  # the lead's ML estimator; the phase-progression check below does not need it
-    from radar.estimate import ml_angles
-except ImportError:  # pragma: no cover
-    ml_angles = None
 
 
 @pytest.mark.parametrize("fidelity", ["fast", "cube"])
@@ -32,9 +29,8 @@ def test_snapshot_phase_progression_matches_the_azimuth(fidelity, azimuth_deg):
     # per-channel SNR about 38 dB: pair phases within a few tenths of a degree
     angles = adjacent_phase_angles_deg(det.snapshot, CFG.array.spacing_wavelengths)
     np.testing.assert_allclose(angles, azimuth_deg, atol=1.0)
-    if ml_angles is not None:
-        ml = ml_angles(det.snapshot, spacing_wavelengths=0.5, fov_deg=CFG.array.fov_deg)
-        assert math.degrees(float(ml)) == pytest.approx(azimuth_deg, abs=0.3)
+    ml = ml_angles(det.snapshot, spacing_wavelengths=0.5, fov_deg=CFG.array.fov_deg)
+    assert math.degrees(float(ml)) == pytest.approx(azimuth_deg, abs=0.3)
 
 
 @pytest.mark.parametrize("fidelity", ["fast", "cube"])
