@@ -3,8 +3,10 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 PIP_VERSION := 26.3
+# The pins also govern pip's isolated build environment (setuptools), not only the install.
+export PIP_CONSTRAINT := $(CURDIR)/constraints.txt
 
-.PHONY: venv test demo bench lock clean
+.PHONY: venv test demo bench bench-tracker lock clean
 
 venv: $(VENV)/.installed
 
@@ -25,10 +27,20 @@ bench: venv
 	$(BIN)/python benchmarks/radar_angles.py
 	$(BIN)/python benchmarks/radar_synth.py
 
+# The tracker benchmark compares against Stone Soup, a bench-only extra kept out of .venv.
+bench-tracker: venv
+	test -x .venv-bench/bin/python || $(PYTHON) -m venv .venv-bench
+	.venv-bench/bin/python -m pip install --quiet --upgrade pip==$(PIP_VERSION)
+	.venv-bench/bin/python -m pip install --quiet -e '.[bench]'
+	.venv-bench/bin/python benchmarks/tracker.py
+
 lock:
 	rm -rf /tmp/acc-harness-lock && $(PYTHON) -m venv /tmp/acc-harness-lock
-	/tmp/acc-harness-lock/bin/pip install --quiet -e '.[test,bench]'
-	/tmp/acc-harness-lock/bin/pip freeze --exclude-editable > constraints.txt
+	PIP_CONSTRAINT= /tmp/acc-harness-lock/bin/pip install --quiet -e '.[test,bench]'
+	{ echo "# Exact pins for every package the Makefile installs (runtime, test, bench, build)."; \
+	  echo "# Regenerate with: make lock   (then re-run the golden and calibration commands)"; \
+	  PIP_CONSTRAINT= /tmp/acc-harness-lock/bin/pip freeze --all --exclude-editable \
+	    | grep -v '^pip=='; } > constraints.txt
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache
