@@ -20,7 +20,9 @@ Cost
 ----
 The observation is trivial (a constant zero of shape (1,)): highway-env computes observations
 on every step whether used or not and the Kinematics one costs milliseconds. Read the truth
-from the returned WorldState instead.
+from the returned WorldState instead. The road is :class:`scenarios.fast_road.IndexedRoad`
+(bit-identical to highway-env's ``Road``, about 2.8x cheaper per frame at 50 vehicles, see
+benchmarks/fast_road.py) unless ``WorldConfig(fast_road=False)``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from highway_env.envs.common.observation import ObservationType
 from highway_env.road.road import Road
 
 from scenarios.errors import ScenarioError
+from scenarios.fast_road import IndexedRoad
 from scenarios.frames import (
     lateral_from_hw,
     pose_from_hw,
@@ -89,6 +92,8 @@ class WorldConfig:
     ego_accel_max_mps2: float = 5.0  # [m/s^2] a strong car at low speed
     origin_ahead_of_centre_m: float | None = None  # [m] ego-frame origin (the radar) ahead
     # of the ego's box centre; None: its front bumper, half the ego length
+    fast_road: bool = True  # scenarios.fast_road.IndexedRoad (bit-identical, faster);
+    # False: stock highway-env Road
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ScenarioError:
@@ -109,6 +114,8 @@ class WorldConfig:
             if not (_is_real(v) and ok(v)):
                 raise bad(name, expected)
             object.__setattr__(self, name, float(v))
+        if not isinstance(self.fast_road, bool):
+            raise bad("fast_road", "a bool")
         o = self.origin_ahead_of_centre_m
         if o is not None:
             if not (_is_real(o) and -15.0 <= o <= 15.0):
@@ -219,9 +226,10 @@ class ScenarioEnv(AbstractEnv):
         # AbstractEnv.reset copies this config value onto the road after _reset.
         self.config["neighbour_vehicles_connected_lanes"] = geo.multi_segment
         self.config["duration"] = ep.duration_s
-        self.road = road = Road(network=geo.network, np_random=traffic_rng,
-                                record_history=self.config["show_trajectories"],
-                                neighbour_vehicles_connected_lanes=geo.multi_segment)
+        road_class = IndexedRoad if cfg.fast_road else Road
+        self.road = road = road_class(network=geo.network, np_random=traffic_rng,
+                                      record_history=self.config["show_trajectories"],
+                                      neighbour_vehicles_connected_lanes=geo.multi_segment)
         self.frame = 0
         self.n_frames = math.ceil(ep.duration_s * cfg.policy_frequency_hz - 1e-9)
         dt_sim = 1.0 / cfg.simulation_frequency_hz
