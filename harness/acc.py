@@ -167,6 +167,7 @@ class AccConfig:
 class AccCommand:
     accel_mps2: float  # [m/s^2] what the ACC commands, after limits
     demand_mps2: float  # [m/s^2] what the law asks for, before limits
+    bounded_demand_mps2: float  # [m/s^2] the demand inside the ISO limits, no jerk memory
     lead_id: int | None
     gap_m: float  # [m] NaN without a lead
     takeover_request: bool  # demand beyond the deceleration limit
@@ -197,9 +198,10 @@ class ConstantTimeGapAcc:
             gap_error = gap - (cfg.standstill_gap_m + cfg.time_gap_s * v)
             demand = min(demand, cfg.k_gap * gap_error + cfg.k_rel * (lead.speed_mps - v))
         decel_max, accel_max, jerk_max = iso15622_limits(v)
-        limited = min(max(demand, -decel_max), accel_max)
+        bounded = min(max(demand, -decel_max), accel_max)
         step = jerk_max * cfg.dt_s
-        limited = min(max(limited, previous_accel_mps2 - step), previous_accel_mps2 + step)
+        limited = min(max(bounded, previous_accel_mps2 - step), previous_accel_mps2 + step)
         return AccCommand(accel_mps2=float(limited), demand_mps2=float(demand),
+                          bounded_demand_mps2=float(bounded),
                           lead_id=None if lead is None else lead.target_id, gap_m=float(gap),
                           takeover_request=bool(demand < -decel_max))

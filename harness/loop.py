@@ -75,7 +75,7 @@ class FrameRecord:
     ego_accel_mps2: float  # applied by the world in this step
     acc_cmd_mps2: float  # what the policy's ACC commanded
     acc_demand_mps2: float
-    oracle_cmd_mps2: float  # the oracle controller on the same state
+    oracle_cmd_mps2: float  # the oracle's demand on the same state, inside the ISO limits
     takeover_request: bool
     selected_lead: int | None  # track id (object id for the oracle)
     selected_lead_truth: int | None  # the true object the selected track sits on
@@ -86,8 +86,10 @@ class FrameRecord:
     collisions: tuple[int, ...]
     detections: int
     overlap_detections: int
+    single_detections: int  # cells with objects but no overlap (false alarms excluded)
     flagged: int
     flagged_overlap: int
+    flagged_single: int
     resolver_calls: int
     measurements: int
     angle_sq_err_deg2: float  # sum over hypotheses of the squared error to the nearest truth
@@ -209,7 +211,8 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
         points = {o.object_id: truth_reference_point(o) for o in state.objects
                   if _in_coverage(o, radar_cfg)}
         lead_true = _true_lead(state)
-        rec = dict(detections=0, overlap_detections=0, flagged=0, flagged_overlap=0,
+        rec = dict(detections=0, overlap_detections=0, single_detections=0, flagged=0,
+                   flagged_overlap=0, flagged_single=0,
                    resolver_calls=0, measurements=0, angle_sq_err_deg2=0.0, angle_errors=0,
                    tentative_tracks=0, confirmed_tracks=0, births=0, deaths=0,
                    association_size=0, gated_pairs=0)
@@ -235,6 +238,7 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
             timing["tracker_s"] += time.perf_counter() - t2
             truths = [frame.truths[rep.detection_index] for rep in processed.reports]
             overlap = [tr.overlap for tr in truths]
+            single = [not tr.overlap and bool(tr.object_ids) for tr in truths]
             for rep, tr in zip(processed.reports, truths, strict=True):
                 for h in rep.angles:
                     if tr.azimuths_rad:
@@ -244,9 +248,13 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
             load = step.load
             rec.update(detections=len(processed.reports), overlap_detections=sum(overlap),
                        flagged=processed.flagged,
+                       single_detections=sum(single),
                        flagged_overlap=sum(1 for rep, ov in zip(processed.reports, overlap,
                                                                 strict=True)
                                            if ov and rep.reliable is False),
+                       flagged_single=sum(1 for rep, sg in zip(processed.reports, single,
+                                                               strict=True)
+                                          if sg and rep.reliable is False),
                        resolver_calls=processed.resolver_calls, measurements=len(meas),
                        tentative_tracks=load.n_tentative, confirmed_tracks=load.n_confirmed,
                        births=load.births, deaths=load.deaths,
@@ -280,7 +288,7 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
         frames.append(FrameRecord(
             frame=state.frame, time_s=t, ego_speed_mps=state.ego.speed_mps,
             ego_accel_mps2=prev_accel, acc_cmd_mps2=cmd.accel_mps2,
-            acc_demand_mps2=cmd.demand_mps2, oracle_cmd_mps2=oracle_cmd.accel_mps2,
+            acc_demand_mps2=cmd.demand_mps2, oracle_cmd_mps2=oracle_cmd.bounded_demand_mps2,
             takeover_request=cmd.takeover_request, selected_lead=cmd.lead_id,
             selected_lead_truth=lead_truth_id,
             true_lead=None if lead_true is None else lead_true.object_id,

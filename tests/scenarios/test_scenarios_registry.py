@@ -100,8 +100,9 @@ def test_twin_adjacent_is_a_pair_abreast_with_nothing_in_the_ego_lane():
     left, right = s.actor("left"), s.actor("right")
     assert {left.lane, right.lane} == {s.ego.lane - 1, s.ego.lane + 1}
     assert left.offset_m == right.offset_m and left.speed_mps == right.speed_mps
-    assert s.ego.speed_mps - 1.0 <= left.speed_mps <= s.ego.speed_mps
-    assert 50.0 <= left.offset_m <= 60.0
+    # the ego catches up with the pair (an overtaking geometry) from beyond its time gap
+    assert s.ego.speed_mps - 10.0 <= left.speed_mps < s.ego.speed_mps
+    assert 55.0 <= left.offset_m <= 75.0
     assert all(a.lane != s.ego.lane for a in s.actors) and s.traffic is None
     ties = {r.path: r.same_as for r in s.sample}
     assert ties["actors.right.offset_m"] == "actors.left.offset_m"
