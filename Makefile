@@ -20,8 +20,10 @@ test: venv
 	$(BIN)/ruff check .
 	$(BIN)/pytest
 
+# The main job: off / verify / always / oracle on the phantom-lead scenario, 4 seeds, paired.
 demo: venv
 	$(BIN)/acc-harness demo
+	$(BIN)/acc-harness compare --scenario twin-adjacent-v1 --seeds 4 --out out/demo
 
 bench: venv
 	$(BIN)/python benchmarks/radar_angles.py

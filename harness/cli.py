@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from radar.errors import ConfigError
+from scenarios.errors import ScenarioError
 
 EXIT_USAGE = 2
 
@@ -40,6 +41,27 @@ def _seed(text: str) -> int:
     return value
 
 
+def _seed_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an int >= 1; got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an int >= 1; got {text!r}")
+    return value
+
+
+def _policy_list(text: str) -> tuple[str, ...]:
+    from harness.policies import POLICIES
+
+    names = tuple(p.strip() for p in text.split(",") if p.strip())
+    bad = [p for p in names if p not in POLICIES]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f"expected a comma-separated list of {', '.join(POLICIES)}; got {text!r}")
+    return names
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="acc-harness", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -51,7 +73,99 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--lateral-m", type=_positive_float, default=3.75,
                       help="lateral offset of each car from the ego axis [m] (default 3.75)")
     demo.add_argument("--fidelity", choices=("fast", "cube"), default="fast")
+
+    sub.add_parser("scenarios", help="list the registered scenarios")
+
+    from harness.policies import POLICIES
+
+    run = sub.add_parser("run", help="one closed-loop run: frames.jsonl and metrics.json")
+    run.add_argument("--scenario", required=True, help="registered name or path to a .toml")
+    run.add_argument("--policy", required=True, choices=POLICIES)
+    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--out", required=True, help="output folder")
+    run.add_argument("--max-frames", type=_seed_count, default=None)
+
+    cmp_ = sub.add_parser("compare", help="policies on the same scenario and seeds, paired")
+    cmp_.add_argument("--scenario", required=True, help="registered name or path to a .toml")
+    cmp_.add_argument("--seeds", type=_seed_count, required=True, help="seeds 0..N-1")
+    cmp_.add_argument("--policies", type=_policy_list, default=None,
+                      help="comma-separated (default off,verify,always,oracle)")
+    cmp_.add_argument("--out", required=True, help="output folder")
+    cmp_.add_argument("--open-loop", action="store_true",
+                      help="replay the oracle run's traffic through every policy")
+    cmp_.add_argument("--max-frames", type=_seed_count, default=None)
+    cmp_.add_argument("--no-progress", action="store_true")
     return parser
+
+
+def _command_line(argv: Sequence[str] | None) -> str:
+    return "acc-harness " + " ".join(sys.argv[1:] if argv is None else argv)
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from scenarios.registry import list_scenarios
+
+    rows = list_scenarios()
+    width = max(len(name) for name, _ in rows)
+    for name, description in rows:
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    from pathlib import Path
+
+    from harness.loop import RunSpec, run_episode
+    from harness.metrics import episode_metrics, episode_timing
+    from harness.report import write_run
+    from scenarios.registry import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    log = run_episode(scenario, RunSpec(policy=args.policy, seed=args.seed,
+                                        max_frames=args.max_frames))
+    metrics = episode_metrics(log)
+    write_run(Path(args.out), log, metrics, episode_timing(log), _command_line(argv))
+    print(f"{scenario.name} / {args.policy} / seed {args.seed}: {len(log.frames)} frames, "
+          f"collisions {metrics['collisions']}, phantom brakes "
+          f"{metrics['phantom_brake_events']}, min TTC {metrics['min_ttc_s']:.2f} s "
+          f"-> {args.out}/metrics.json")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    import json
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from harness.compare import DEFAULT_POLICIES, PLOT_KEYS, compare_policies, summary_markdown
+    from harness.loop import RunSpec
+    from harness.report import json_ready, plot_metrics, plot_time_series, write_atomic
+    from scenarios.registry import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    policies = args.policies or DEFAULT_POLICIES
+    seeds = list(range(args.seeds))
+    out = Path(args.out)
+    with tqdm(total=len(policies) * len(seeds), unit="run", disable=args.no_progress,
+              file=sys.stderr) as bar:
+        result = compare_policies(scenario, seeds=seeds, policies=policies,
+                                  open_loop=args.open_loop,
+                                  base_spec=RunSpec(policy="off", seed=0,
+                                                    max_frames=args.max_frames),
+                                  progress=lambda label: (bar.set_postfix_str(label),
+                                                          bar.update(1)))
+    summary = dict(result.summary, command=_command_line(argv))
+    write_atomic(out / "summary.json", json.dumps(json_ready(summary), indent=2,
+                                                  sort_keys=True) + "\n")
+    table = summary_markdown(summary)
+    write_atomic(out / "summary.md", table)
+    plot_metrics(out / "metrics.png", {p: s["per_seed"] for p, s in summary["policies"].items()},
+                 PLOT_KEYS, f"{scenario.name}, {len(seeds)} seeds")
+    plot_time_series(out / "timeseries_seed0.png", {p: logs[0] for p, logs in
+                                                    result.logs.items()})
+    print(table)
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -67,8 +181,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return {"demo": _cmd_demo}[args.command](args)
-    except (UsageError, ConfigError) as exc:
+        if args.command == "demo":
+            return _cmd_demo(args)
+        if args.command == "scenarios":
+            return _cmd_scenarios(args)
+        if args.command == "run":
+            return _cmd_run(args, argv)
+        return _cmd_compare(args, argv)
+    except (UsageError, ConfigError, ScenarioError) as exc:
         print(f"acc-harness: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
 

@@ -36,7 +36,8 @@ def test_demo_command_prints_the_verdict(capsys):
     (["demo", "--range-m", "zero"], "argument --range-m: expected a number; got 'zero'"),
     (["demo", "--fidelity", "exact"],
      "argument --fidelity: invalid choice: 'exact' (choose from 'fast', 'cube')"),
-    (["fly"], "argument command: invalid choice: 'fly' (choose from 'demo')"),
+    (["fly"], "argument command: invalid choice: 'fly' (choose from 'demo', 'scenarios', "
+                "'run', 'compare')"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys):
     assert main(argv) == 2
@@ -49,3 +50,66 @@ def test_module_entry_point_exits_2_without_traceback():
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_scenarios_lists_every_registered_name(capsys):
+    from scenarios.registry import scenario_names
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in out] == scenario_names()
+
+
+def test_run_writes_frames_and_metrics(tmp_path, capsys):
+    import json
+    assert main(["run", "--scenario", "masked-lead-v1", "--policy", "verify", "--seed", "1",
+                 "--max-frames", "25", "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["policy"] == "verify" and doc["seed"] == 1
+    assert "tracker_ms_per_frame" in doc["timing"] and "collisions" in doc["metrics"]
+    rows = (tmp_path / "frames.jsonl").read_text().splitlines()
+    assert len(rows) == 25 and json.loads(rows[0])["frame"] == 0
+
+
+def test_run_accepts_a_scenario_file_path(tmp_path):
+    from scenarios.registry import library_dir
+    path = library_dir() / "cut-in-v1.toml"
+    assert main(["run", "--scenario", str(path), "--policy", "off", "--max-frames", "5",
+                 "--out", str(tmp_path)]) == 0
+
+
+def test_compare_writes_summary_tables_and_plots(tmp_path, capsys):
+    import json
+    assert main(["compare", "--scenario", "twin-adjacent-v1", "--seeds", "2", "--policies",
+                 "off,verify", "--max-frames", "30", "--no-progress", "--out",
+                 str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["seeds"] == [0, 1] and "verify-vs-off" in summary["paired"]
+    assert (tmp_path / "summary.md").read_text().startswith("# twin-adjacent-v1")
+    for png in ("metrics.png", "timeseries_seed0.png"):
+        assert (tmp_path / png).stat().st_size > 1000
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["run", "--scenario", "twin-adjecent-v1", "--policy", "off", "--out", "x"],
+     "unknown scenario 'twin-adjecent-v1'; did you mean 'twin-adjacent-v1'?"),
+    (["compare", "--scenario", "cut-in-v1", "--seeds", "0", "--out", "x"],
+     "argument --seeds: expected an int >= 1; got '0'"),
+    (["compare", "--scenario", "cut-in-v1", "--seeds", "2", "--policies", "off,fast",
+      "--out", "x"],
+     "argument --policies: expected a comma-separated list of off, verify, verify-drop, "
+     "always, oracle; got 'off,fast'"),
+])
+def test_run_and_compare_errors_are_one_line(argv, message, capsys):
+    assert main(argv) == 2
+    assert capsys.readouterr().err == f"acc-harness: error: {message}\n"
+
+
+def test_bad_scenario_file_is_one_line_exit_2(tmp_path, capsys):
+    from scenarios.registry import library_dir
+    text = (library_dir() / "cut-in-v1.toml").read_text().replace("speed_mps", "spead_mps", 1)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert main(["run", "--scenario", str(bad), "--policy", "off", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown key 'spead_mps'" in err and "did you mean" in err
