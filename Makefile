@@ -34,7 +34,7 @@ bench-tracker: venv
 	test -x .venv-bench/bin/python || $(PYTHON) -m venv .venv-bench
 	.venv-bench/bin/python -m pip install --quiet --upgrade pip==$(PIP_VERSION)
 	.venv-bench/bin/python -m pip install --quiet -e '.[bench]'
-	.venv-bench/bin/python benchmarks/tracker.py
+	.venv-bench/bin/python benchmarks/tracker_bench.py
 
 lock:
 	rm -rf /tmp/acc-harness-lock && $(PYTHON) -m venv /tmp/acc-harness-lock

@@ -157,11 +157,22 @@ def windowed_noise(rng: np.random.Generator, windows: ProcessingWindows, n_range
     rows = ns if circular_range else n_range_bins + 2
     z = _complex_normal(rng, (rows, m, n_channels), float(ns * m))
     if a1_d:
-        z = a0_d * z - (0.5 * a1_d) * (np.roll(z, 1, axis=1) + np.roll(z, -1, axis=1))
+        # circular 3-tap filter along Doppler, in place of np.roll copies
+        h = 0.5 * a1_d
+        f = a0_d * z
+        f[:, 1:] -= h * z[:, :-1]
+        f[:, :1] -= h * z[:, -1:]
+        f[:, :-1] -= h * z[:, 1:]
+        f[:, -1:] -= h * z[:, :1]
+        z = f
     if circular_range:
         out = a0_r * z - (0.5 * a1_r) * (np.roll(z, 1, axis=0) + np.roll(z, -1, axis=0))
         return out[:n_range_bins]
-    return a0_r * z[1:-1] - (0.5 * a1_r) * (z[:-2] + z[2:])
+    out = z[1:-1] * a0_r
+    if a1_r:
+        out -= (0.5 * a1_r) * z[:-2]
+        out -= (0.5 * a1_r) * z[2:]
+    return out
 
 
 def _check_rng(rng: object, noise: bool) -> None:

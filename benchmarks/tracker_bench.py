@@ -19,9 +19,9 @@ Run from the repository root, with Stone Soup in a separate venv (the ``bench`` 
 
     python3.11 -m venv /tmp/ssvenv
     /tmp/ssvenv/bin/pip install -c constraints.txt -e '.[bench]'
-    /tmp/ssvenv/bin/python benchmarks/tracker.py
+    /tmp/ssvenv/bin/python benchmarks/tracker_bench.py
 
-Without Stone Soup installed (e.g. ``.venv/bin/python benchmarks/tracker.py``) only our
+Without Stone Soup installed (e.g. ``.venv/bin/python benchmarks/tracker_bench.py``) only our
 tracker is measured. Wall times vary with machine load: our tracker's figure is the best
 median of ``--repeats`` runs.
 """
@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import math
-import os
 import statistics
 import sys
 import time
@@ -39,13 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# This script is itself named tracker.py: drop its own folder from the import path, or
-# "import tracker" would import the script instead of the package.
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
-
-from tracker import EgoMotion, Measurement, MultiTargetTracker, TrackerConfig  # noqa: E402
-from tracker.metrics import (  # noqa: E402
+from tracker import EgoMotion, Measurement, MultiTargetTracker, TrackerConfig
+from tracker.metrics import (
     MetricsConfig,
     estimates_from_tracks,
     evaluate_tracks,
