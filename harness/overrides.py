@@ -30,8 +30,8 @@ def _replace_path(obj: object, path: list[str], value: object, full_key: str) ->
         if dataclasses.is_dataclass(current):
             raise ConfigError(f"radar override {full_key!r} names a section; give one of its "
                               f"fields, e.g. {full_key}.{dataclasses.fields(current)[0].name}")
-        if isinstance(current, tuple) and isinstance(value, list):
-            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        if isinstance(current, tuple) and isinstance(value, (list, tuple)):
+            value = tuple(tuple(v) if isinstance(v, (list, tuple)) else v for v in value)
         return dataclasses.replace(obj, **{head: value})
     if not dataclasses.is_dataclass(current):
         raise ConfigError(f"unknown radar override {full_key!r}: {head!r} is a value, not a "

@@ -128,7 +128,7 @@ MAX_SAMPLE_CORNER_DIMS = 8  # check all 2^k corners of the [sample] box up to th
 NAME_RE = re.compile(r"^[a-z0-9-]+-v[0-9]+$")
 ACTOR_ID_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 
-RadarValue = float | int | str | bool
+RadarValue = float | int | str | bool | tuple[float | int, ...]
 
 
 # --------------------------------------------------------------------------------------------
@@ -577,14 +577,28 @@ class SampleRange:
 def _freeze_radar(radar: object) -> Mapping[str, RadarValue]:
     if not isinstance(radar, Mapping):
         raise _param_error("Scenario", "radar", "a mapping of dotted keys to values", radar)
-    for k, v in radar.items():
+    for k in radar:
         if not isinstance(k, str) or not k:
             raise _param_error("Scenario", "radar", "a mapping with non-empty str keys", k)
-        ok = isinstance(v, (bool, int, str)) or (isinstance(v, float) and math.isfinite(v))
-        if not ok:
+    def scalar_ok(x: object) -> bool:
+        return isinstance(x, (bool, int, str)) or (isinstance(x, float) and math.isfinite(x))
+
+    frozen: dict[str, RadarValue] = {}
+    for k, v in radar.items():
+        if isinstance(v, (list, tuple)):
+            # per-channel figures (e.g. faults.channel_phase_deg): finite numbers only
+            if not all(_is_number(x) for x in v):
+                raise _param_error("Scenario", "radar",
+                                   f"a mapping to numbers, strings, bools or lists of numbers "
+                                   f"({k!r})", v)
+            frozen[k] = tuple(v)
+        elif scalar_ok(v):
+            frozen[k] = v
+        else:
             raise _param_error("Scenario", "radar",
-                               f"a mapping to numbers, strings or bools ({k!r})", v)
-    return MappingProxyType(dict(radar))
+                               f"a mapping to numbers, strings, bools or lists of numbers "
+                               f"({k!r})", v)
+    return MappingProxyType(frozen)
 
 
 @dataclass(frozen=True, kw_only=True)
