@@ -51,6 +51,14 @@ def _seed_count(text: str) -> int:
     return value
 
 
+def _gif_path(text: str) -> str:
+    from pathlib import Path
+
+    if Path(text).suffix.lower() != ".gif":
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .gif; got {text!r}")
+    return text
+
+
 def _policy_list(text: str) -> tuple[str, ...]:
     from harness.policies import POLICIES
 
@@ -84,6 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--out", required=True, help="output folder")
     run.add_argument("--max-frames", type=_seed_count, default=None)
+    run.add_argument("--video", type=_gif_path, default=None, metavar="FILE.gif",
+                     help="also render the run (traffic, detections, tracks, lead, overlaps) "
+                          "as a GIF")
+    run.add_argument("--video-stride", type=_seed_count, default=None, metavar="K",
+                     help="keep every K-th frame in the video (default 2)")
 
     cmp_ = sub.add_parser("compare", help="policies on the same scenario and seeds, paired")
     cmp_.add_argument("--scenario", required=True, help="registered name or path to a .toml")
@@ -120,15 +133,26 @@ def _cmd_run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from harness.report import write_run
     from scenarios.registry import load_scenario
 
+    if args.video_stride is not None and args.video is None:
+        raise UsageError("argument --video-stride: needs --video FILE.gif")
     scenario = load_scenario(args.scenario)
+    recorder = None
+    if args.video is not None:
+        from harness.video import DEFAULT_STRIDE, VideoRecorder
+
+        recorder = VideoRecorder(stride=args.video_stride or DEFAULT_STRIDE,
+                                 title=f"{scenario.name} / {args.policy} / seed {args.seed}")
     log = run_episode(scenario, RunSpec(policy=args.policy, seed=args.seed,
-                                        max_frames=args.max_frames))
+                                        max_frames=args.max_frames), frame_hook=recorder)
     metrics = episode_metrics(log)
     write_run(Path(args.out), log, metrics, episode_timing(log), _command_line(argv))
     print(f"{scenario.name} / {args.policy} / seed {args.seed}: {len(log.frames)} frames, "
           f"collisions {metrics['collisions']}, phantom brakes "
           f"{metrics['phantom_brake_events']}, min TTC {metrics['min_ttc_s']:.2f} s "
           f"-> {args.out}/metrics.json")
+    if recorder is not None:
+        recorder.save(args.video)
+        print(f"video: {len(recorder.images)} frames (every {recorder.stride}) -> {args.video}")
     return 0
 
 
@@ -190,6 +214,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _cmd_compare(args, argv)
     except (UsageError, ConfigError, ScenarioError) as exc:
         print(f"acc-harness: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # an output path that cannot be written: bad input, not a crash
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"acc-harness: error: cannot write {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
 
 

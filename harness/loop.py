@@ -11,13 +11,20 @@ every policy of a seed sees the same traffic and the same initial noise stream.
 Open loop: with ``ego_accels_mps2`` given, the world is driven by that recorded acceleration
 sequence (the oracle run's, see :func:`run_open_loop`) while the policy's ACC command is only
 logged, so all policies are measured on identical geometry.
+
+Observing a run: ``run_episode(..., frame_hook=f)`` calls ``f(world, state, overlay)`` once per
+frame, after the policy has decided and before the world steps, with what the frame's
+perception saw (:class:`FrameOverlay`, ego-frame values). The hook only reads: the run's
+records are bit-identical with and without one (the video renderer, :mod:`harness.video`, is
+such a hook). With a hook the world is built with ``render_mode="rgb_array"``, which costs
+nothing until something renders.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,7 +45,8 @@ from tracker.multitarget import MultiTargetTracker
 from tracker.types import EgoMotion, Measurement, Track
 
 __all__ = ["RunSpec", "FrameRecord", "EpisodeLog", "run_episode", "run_open_loop",
-           "to_measurements", "truth_reference_point", "LEAD_RELEVANT_RANGE_M"]
+           "to_measurements", "truth_reference_point", "LEAD_RELEVANT_RANGE_M",
+           "DetectionMark", "TrackMark", "FrameOverlay", "FrameHook"]
 
 LEAD_RELEVANT_RANGE_M = 150.0  # [m] a true in-path lead farther than this is not "missed"
 TRACK_TO_TRUTH_GATE_M = 4.0  # [m] a track within this of a true reflection point is that object
@@ -119,6 +127,58 @@ class EpisodeLog:
     ego_accels_mps2: tuple[float, ...]  # applied sequence, for open-loop replays
 
 
+@dataclass(frozen=True, kw_only=True)
+class DetectionMark:
+    """One detection after the angle chain, for drawing (ego frame, origin at the radar)."""
+
+    range_m: float
+    azimuths_rad: tuple[float, ...]  # the angles handed to the tracker: none, one or two
+    ml_azimuth_rad: float  # the single-target ML angle (NaN for a broken snapshot)
+    reliable: bool | None  # the verifier's verdict; None when not verified
+    overlap: bool  # truth: two or more objects share the cell
+    truth_points: tuple[tuple[float, float], ...]  # truth: (x [m], y [m]) of the cell's objects
+
+    @property
+    def flagged(self) -> bool:
+        return self.reliable is False
+
+    @property
+    def points(self) -> tuple[tuple[float, float], ...]:
+        """(x [m], y [m]) of each angle handed to the tracker."""
+        return tuple((self.range_m * math.cos(a), self.range_m * math.sin(a))
+                     for a in self.azimuths_rad)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrackMark:
+    """One live track after the tracker step (ego frame)."""
+
+    track_id: int
+    x_m: float
+    y_m: float
+    confirmed: bool  # confirmed or coasting; False: tentative
+
+
+@dataclass(frozen=True, kw_only=True)
+class FrameOverlay:
+    """What one frame's perception and ACC produced, handed to a frame hook for drawing."""
+
+    frame: int
+    time_s: float
+    policy: str
+    ego_speed_mps: float
+    acc_cmd_mps2: float
+    takeover_request: bool
+    detections: tuple[DetectionMark, ...]
+    tracks: tuple[TrackMark, ...]
+    lead_id: int | None  # track id (object id for the oracle)
+    lead_xy: tuple[float, float] | None  # (x [m], y [m]) of the selected lead
+    true_lead: int | None
+
+
+FrameHook = Callable[[World, WorldState, FrameOverlay], None]
+
+
 def truth_reference_point(obj: TruthObject) -> tuple[float, float]:
     """The point of a true vehicle a radar track converges to: the centre of its face turned
     to the radar (the rear face for a car ahead), in the ego frame."""
@@ -181,12 +241,15 @@ def to_measurements(processed: ProcessedFrame, time_s: float) -> list[Measuremen
 
 def run_episode(scenario: Scenario, spec: RunSpec, *,
                 ego_accels_mps2: Sequence[float] | None = None,
-                world_config: WorldConfig | None = None) -> EpisodeLog:
-    """Run one scenario under one policy. Closed loop unless ``ego_accels_mps2`` is given."""
+                world_config: WorldConfig | None = None,
+                frame_hook: FrameHook | None = None) -> EpisodeLog:
+    """Run one scenario under one policy. Closed loop unless ``ego_accels_mps2`` is given.
+    ``frame_hook``: called once per frame, see the module docstring."""
     radar_cfg = apply_radar_overrides(spec.radar, scenario.radar)
     world_ss, radar_ss = np.random.SeedSequence(spec.seed).spawn(2)
     radar_rng = np.random.default_rng(radar_ss)
-    world = World(scenario, world_config)
+    world = World(scenario, world_config,
+                  render_mode=None if frame_hook is None else "rgb_array")
     state = world.reset(int(world_ss.generate_state(1)[0]))
     episode = world.episode
     acc_cfg = AccConfig(set_speed_mps=episode.ego.set_speed_mps,
@@ -219,6 +282,8 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
         tracks_now: dict[int, tuple[float, float]] = {}
         conf_ids: tuple[int, ...] = ()
         lead_truth_id = None
+        marks: tuple[DetectionMark, ...] = ()
+        track_marks: tuple[TrackMark, ...] = ()
         t0 = time.perf_counter()
         if processor is None:
             lead = _oracle_candidate(lead_true)
@@ -259,6 +324,19 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
                        tentative_tracks=load.n_tentative, confirmed_tracks=load.n_confirmed,
                        births=load.births, deaths=load.deaths,
                        association_size=load.association_size, gated_pairs=load.gated_pairs)
+            if frame_hook is not None:
+                marks = tuple(DetectionMark(
+                    range_m=rep.range_m, azimuths_rad=tuple(h.azimuth_rad for h in rep.angles),
+                    ml_azimuth_rad=rep.ml_azimuth_rad, reliable=rep.reliable,
+                    overlap=tr.overlap,
+                    truth_points=tuple((r * math.cos(a), r * math.sin(a))
+                                       for r, a in zip(tr.ranges_m, tr.azimuths_rad,
+                                                       strict=True)))
+                    for rep, tr in zip(processed.reports, truths, strict=True))
+                track_marks = tuple(TrackMark(track_id=tk.id, x_m=float(tk.state[0]),
+                                              y_m=float(tk.state[1]),
+                                              confirmed=tk.is_confirmed)
+                                    for tk in step.tracks)
             confirmed = [tk for tk in step.tracks if tk.is_confirmed]
             tracks_now = {tk.id: (float(tk.state[0]), float(tk.state[1])) for tk in confirmed}
             conf_ids = tuple(tk.id for tk in confirmed)
@@ -279,6 +357,17 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
                                     previous_accel_mps2=prev_accel,
                                     lead=_oracle_candidate(lead_true))
         timing["acc_s"] += time.perf_counter() - t4
+        if frame_hook is not None:
+            if processor is None:
+                lead_xy = None if lead_true is None else truth_reference_point(lead_true)
+            else:
+                lead_xy = None if lead is None else (lead.x_m, lead.y_m)
+            frame_hook(world, state, FrameOverlay(
+                frame=state.frame, time_s=t, policy=spec.policy,
+                ego_speed_mps=state.ego.speed_mps, acc_cmd_mps2=cmd.accel_mps2,
+                takeover_request=cmd.takeover_request, detections=marks, tracks=track_marks,
+                lead_id=cmd.lead_id, lead_xy=lead_xy,
+                true_lead=None if lead_true is None else lead_true.object_id))
         action = cmd.accel_mps2 if ego_accels_mps2 is None else ego_accels_mps2[n_frames]
         t5 = time.perf_counter()
         next_state = world.step(action)

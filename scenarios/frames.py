@@ -9,6 +9,9 @@ from highway-env::
     x_iso = x_hw,  y_iso = -y_hw,  heading_iso = -heading_hw,  lateral_iso = -lateral_hw
 
 Nothing else in the package flips a sign; :mod:`scenarios.world` calls these functions.
+The way back, for drawing ego-frame quantities over highway-env's rendering, is here too:
+:func:`from_ego_frame` (ego frame -> ISO world) and :func:`position_to_hw` (ISO world ->
+highway-env world).
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ __all__ = [
     "rate_from_hw",
     "wrap_angle",
     "to_ego_frame",
+    "from_ego_frame",
+    "position_to_hw",
 ]
 
 
@@ -33,6 +38,12 @@ def pose_from_hw(x_m: float, y_m: float, heading_rad: float) -> tuple[float, flo
 def vector_from_hw(vx: float, vy: float) -> tuple[float, float]:
     """A highway-env world vector (velocity, displacement) in ISO world axes."""
     return vx, -vy
+
+
+def position_to_hw(x_m: float, y_m: float) -> tuple[float, float]:
+    """An ISO world position as a highway-env world position (the inverse of the position
+    part of :func:`pose_from_hw`)."""
+    return x_m, -y_m
 
 
 def lateral_from_hw(lateral_m: float) -> float:
@@ -67,3 +78,14 @@ def to_ego_frame(origin: tuple[float, float, float], origin_velocity: tuple[floa
     dvx, dvy = velocity[0] - origin_velocity[0], velocity[1] - origin_velocity[1]
     return (c * dx + s * dy, -s * dx + c * dy, c * dvx + s * dvy, -s * dvx + c * dvy,
             wrap_angle(heading_rad - oh))
+
+
+def from_ego_frame(origin: tuple[float, float, float],
+                   position: tuple[float, float]) -> tuple[float, float]:
+    """An ego-frame point ``(x [m], y [m])`` (a detection, a track) as an ISO world position:
+    the inverse of the position part of :func:`to_ego_frame` for the same ``origin``
+    ``(x [m], y [m], heading [rad])`` of the ego frame, in ISO world axes."""
+    ox, oy, oh = origin
+    c, s = math.cos(oh), math.sin(oh)
+    x, y = position
+    return (ox + c * x - s * y, oy + s * x + c * y)

@@ -113,3 +113,12 @@ def test_bad_scenario_file_is_one_line_exit_2(tmp_path, capsys):
                  str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown key 'spead_mps'" in err and "did you mean" in err
+
+
+def test_unwritable_output_is_one_line_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["run", "--scenario", "cut-in-v1", "--policy", "off", "--max-frames", "3",
+                 "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acc-harness: error: cannot write ") and err.count("\n") == 1

@@ -7,8 +7,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from scenarios.frames import (
+    from_ego_frame,
     lateral_from_hw,
     pose_from_hw,
+    position_to_hw,
     rate_from_hw,
     to_ego_frame,
     vector_from_hw,
@@ -52,6 +54,22 @@ def test_ego_frame_preserves_distances_and_range_rate(px, py, heading, obj_headi
     if math.hypot(dx, dy) > 1e-3:
         world_rate = (dx * (vel[0] - ov[0]) + dy * (vel[1] - ov[1])) / math.hypot(dx, dy)
         assert (x * vx + y * vy) / math.hypot(x, y) == pytest.approx(world_rate, abs=1e-9)
+
+
+@given(st.floats(-500, 500), st.floats(-500, 500), st.floats(-4, 4), st.floats(-200, 200),
+       st.floats(-200, 200))
+def test_from_ego_frame_inverts_to_ego_frame(ox, oy, heading, px, py):
+    origin, still = (ox, oy, heading), (0.0, 0.0)
+    x, y, *_ = to_ego_frame(origin, still, (px, py), still, 0.0)
+    assert from_ego_frame(origin, (x, y)) == pytest.approx((px, py), abs=1e-9)
+    back = to_ego_frame(origin, still, from_ego_frame(origin, (px, py)), still, 0.0)[:2]
+    assert back == pytest.approx((px, py), abs=1e-9)
+
+
+def test_position_to_hw_inverts_pose_from_hw():
+    assert position_to_hw(*pose_from_hw(12.0, 4.0, 0.3)[:2]) == (12.0, 4.0)
+    # One lane to the ego's left (ISO +y) is hw -y, the lane drawn above.
+    assert position_to_hw(*from_ego_frame((0.0, 0.0, 0.0), (30.0, 4.0))) == (30.0, -4.0)
 
 
 def test_wrap_angle_range():
