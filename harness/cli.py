@@ -108,7 +108,21 @@ def build_parser() -> argparse.ArgumentParser:
                       help="replay the oracle run's traffic through every policy")
     cmp_.add_argument("--max-frames", type=_seed_count, default=None)
     cmp_.add_argument("--no-progress", action="store_true")
+    for module in _command_modules():
+        module.add_arguments(sub.add_parser(module.NAME, help=module.HELP))
     return parser
+
+
+def _command_modules() -> list:
+    """The modules of :mod:`harness.commands`, in name order."""
+    import importlib
+    import pkgutil
+
+    import harness.commands
+
+    return [importlib.import_module(f"harness.commands.{info.name}")
+            for info in sorted(pkgutil.iter_modules(harness.commands.__path__),
+                               key=lambda i: i.name)]
 
 
 def _command_line(argv: Sequence[str] | None) -> str:
@@ -211,7 +225,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_scenarios(args)
         if args.command == "run":
             return _cmd_run(args, argv)
-        return _cmd_compare(args, argv)
+        if args.command == "compare":
+            return _cmd_compare(args, argv)
+        module = next(m for m in _command_modules() if m.NAME == args.command)
+        return module.run(args, _command_line(argv))
     except (UsageError, ConfigError, ScenarioError) as exc:
         print(f"acc-harness: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
