@@ -111,3 +111,14 @@ def test_compare_summary_structure_and_markdown():
                                                                    "n"}
     md = summary_markdown(s)
     assert md.startswith("# twin-adjacent-v1: 2 seeds") and "| phantom_brake_events |" in md
+
+
+def test_twin_adjacent_off_brakes_for_the_phantom_and_verify_does_not():
+    """Seed 3 (ego 30 m/s catching up with the pair): without verification the ML angle puts a
+    phantom in the ego lane and the ACC brakes for it; with the gate it overtakes. Over 8
+    seeds verify cuts phantom braking by 75 %, not to zero (see the issue note)."""
+    off = episode_metrics(run_episode(TWIN, RunSpec(policy="off", seed=3)))
+    verify = episode_metrics(run_episode(TWIN, RunSpec(policy="verify", seed=3)))
+    assert off["phantom_brake_events"] >= 1 and off["lead_selection_accuracy"] < 0.5
+    assert verify["phantom_brake_events"] == 0 and verify["collisions"] == 0
+    assert verify["lead_selection_accuracy"] > 0.95
