@@ -70,6 +70,22 @@ def _policy_list(text: str) -> tuple[str, ...]:
     return names
 
 
+def _verifier_options(parser: argparse.ArgumentParser) -> None:
+    from harness.policies import VERIFIERS
+
+    parser.add_argument("--verifier", choices=VERIFIERS, default="patent",
+                        help="the gate of the verify policies (default patent)")
+    parser.add_argument("--thresholds", default=None, metavar="FILE",
+                        help="T1, T2 from a thresholds.json (acc-harness calibrate) instead of "
+                             "the shipped defaults")
+
+
+def _verifier_config(args: argparse.Namespace):
+    from radar.calibration import load_verifier_config
+
+    return None if args.thresholds is None else load_verifier_config(args.thresholds)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="acc-harness", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -95,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--video", type=_gif_path, default=None, metavar="FILE.gif",
                      help="also render the run (traffic, detections, tracks, lead, overlaps) "
                           "as a GIF")
+    _verifier_options(run)
     run.add_argument("--video-stride", type=_seed_count, default=None, metavar="K",
                      help="keep every K-th frame in the video (default 2)")
 
@@ -108,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="replay the oracle run's traffic through every policy")
     cmp_.add_argument("--max-frames", type=_seed_count, default=None)
     cmp_.add_argument("--no-progress", action="store_true")
+    _verifier_options(cmp_)
     for module in _command_modules():
         module.add_arguments(sub.add_parser(module.NAME, help=module.HELP))
     return parser
@@ -157,7 +175,9 @@ def _cmd_run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         recorder = VideoRecorder(stride=args.video_stride or DEFAULT_STRIDE,
                                  title=f"{scenario.name} / {args.policy} / seed {args.seed}")
     log = run_episode(scenario, RunSpec(policy=args.policy, seed=args.seed,
-                                        max_frames=args.max_frames), frame_hook=recorder)
+                                        max_frames=args.max_frames,
+                                        verifier=_verifier_config(args),
+                                        detector=args.verifier), frame_hook=recorder)
     metrics = episode_metrics(log)
     write_run(Path(args.out), log, metrics, episode_timing(log), _command_line(argv))
     print(f"{scenario.name} / {args.policy} / seed {args.seed}: {len(log.frames)} frames, "
@@ -190,7 +210,9 @@ def _cmd_compare(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         result = compare_policies(scenario, seeds=seeds, policies=policies,
                                   open_loop=args.open_loop,
                                   base_spec=RunSpec(policy="off", seed=0,
-                                                    max_frames=args.max_frames),
+                                                    max_frames=args.max_frames,
+                                                    verifier=_verifier_config(args),
+                                                    detector=args.verifier),
                                   progress=lambda label: (bar.set_postfix_str(label),
                                                           bar.update(1)))
     summary = dict(result.summary, command=_command_line(argv))

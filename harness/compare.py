@@ -76,7 +76,8 @@ def compare_policies(scenario: Scenario, *, seeds: Sequence[int], policies: Sequ
     for policy in policies:
         for seed in seeds:
             spec = RunSpec(policy=policy, seed=seed, radar=base.radar, tracker=base.tracker,
-                           verifier=base.verifier, time_gap_s=base.time_gap_s,
+                           verifier=base.verifier, detector=base.detector,
+                           time_gap_s=base.time_gap_s,
                            max_frames=base.max_frames)
             log = run_open_loop(scenario, spec) if open_loop else run_episode(scenario, spec)
             logs[policy].append(log)

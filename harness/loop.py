@@ -31,7 +31,7 @@ import numpy as np
 
 from harness.acc import AccConfig, ConstantTimeGapAcc, LeadCandidate, LeadSelector
 from harness.overrides import apply_radar_overrides
-from harness.policies import POLICIES, build_angle_processor
+from harness.policies import POLICIES, VERIFIERS, build_angle_processor
 from radar.config import RadarConfig
 from radar.pipeline import ProcessedFrame
 from radar.sensor import RadarSensor
@@ -61,6 +61,7 @@ class RunSpec:
     radar: RadarConfig = field(default_factory=RadarConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     verifier: VerifierConfig | None = None  # None: the shipped default thresholds
+    detector: str = "patent"  # the gate of the verify policies: one of VERIFIERS
     time_gap_s: float | None = None  # None: the scenario's
     max_frames: int | None = None  # truncate the run (tests, CI)
 
@@ -71,6 +72,9 @@ class RunSpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"the 'seed' parameter of RunSpec must be an int >= 0; "
                              f"got {self.seed!r}")
+        if self.detector not in VERIFIERS:
+            raise ValueError(f"the 'detector' parameter of RunSpec must be one of "
+                             f"{', '.join(VERIFIERS)}; got {self.detector!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -137,6 +141,8 @@ class DetectionMark:
     reliable: bool | None  # the verifier's verdict; None when not verified
     overlap: bool  # truth: two or more objects share the cell
     truth_points: tuple[tuple[float, float], ...]  # truth: (x [m], y [m]) of the cell's objects
+    k_db: float = math.nan  # the verifier's K [dB]; NaN when not verified
+    angle_std_deg: float = math.nan  # the verifier's pair-angle std [deg]; NaN when not verified
 
     @property
     def flagged(self) -> bool:
@@ -257,7 +263,7 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
     acc = ConstantTimeGapAcc(acc_cfg)
     oracle = ConstantTimeGapAcc(acc_cfg)
     selector = LeadSelector()
-    processor = build_angle_processor(spec.policy, radar_cfg, spec.verifier)
+    processor = build_angle_processor(spec.policy, radar_cfg, spec.verifier, spec.detector)
     sensor = RadarSensor(radar_cfg) if processor is not None else None
     tracker = MultiTargetTracker(spec.tracker) if processor is not None else None
 
@@ -328,7 +334,7 @@ def run_episode(scenario: Scenario, spec: RunSpec, *,
                 marks = tuple(DetectionMark(
                     range_m=rep.range_m, azimuths_rad=tuple(h.azimuth_rad for h in rep.angles),
                     ml_azimuth_rad=rep.ml_azimuth_rad, reliable=rep.reliable,
-                    overlap=tr.overlap,
+                    overlap=tr.overlap, k_db=rep.k_db, angle_std_deg=rep.angle_std_deg,
                     truth_points=tuple((r * math.cos(a), r * math.sin(a))
                                        for r, a in zip(tr.ranges_m, tr.azimuths_rad,
                                                        strict=True)))

@@ -9,28 +9,39 @@ policy           angle chain
 ``always``       the two-source resolver on every detection: the cost ceiling
 ``oracle``       no radar: the ACC follows the ground-truth lead
 ===============  ============================================================================
+
+The gate of ``verify`` and ``verify-drop`` is chosen by ``detector`` (``--verifier``):
+``patent`` (the TW I470257 AND rule at the verifier config's T1, T2), ``glrt`` (the single-source
+ML residual test at false-alarm rate :data:`radar.detectors.GLRT_DEFAULT_PFA`, using each
+detection's noise variance) or ``k-only`` (K > T1 alone). See :mod:`radar.detectors`.
 """
 
 from __future__ import annotations
 
 from radar.calibration import default_verifier_config
 from radar.config import RadarConfig
+from radar.detectors import GLRT_DEFAULT_PFA, DetectorVerifier, GlrtDetector, KOnlyDetector
 from radar.estimate import MlAngleEstimator
 from radar.pipeline import AngleProcessor
 from radar.resolve import DropResolver, TwoSourceResolver
 from radar.verify import AngleVerifier, VerifierConfig
 
 POLICIES = ("off", "verify", "verify-drop", "always", "oracle")
+VERIFIERS = ("patent", "glrt", "k-only")
 
-__all__ = ["POLICIES", "build_angle_processor"]
+__all__ = ["POLICIES", "VERIFIERS", "build_angle_processor"]
 
 
 def build_angle_processor(policy: str, radar: RadarConfig,
-                          verifier_config: VerifierConfig | None = None
-                          ) -> AngleProcessor | None:
-    """The angle chain of ``policy``; None for ``oracle`` (no radar)."""
+                          verifier_config: VerifierConfig | None = None,
+                          detector: str = "patent") -> AngleProcessor | None:
+    """The angle chain of ``policy``; None for ``oracle`` (no radar). ``detector`` picks the
+    gate of the ``verify`` policies (one of :data:`VERIFIERS`)."""
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; expected one of {', '.join(POLICIES)}")
+    if detector not in VERIFIERS:
+        raise ValueError(f"unknown verifier {detector!r}; expected one of "
+                         f"{', '.join(VERIFIERS)}")
     if policy == "oracle":
         return None
     array = radar.array
@@ -40,6 +51,12 @@ def build_angle_processor(policy: str, radar: RadarConfig,
         return AngleProcessor(**common)
     if policy == "always":
         return AngleProcessor(**common, resolver=TwoSourceResolver(array))
-    verifier = AngleVerifier(array, verifier_config or default_verifier_config())
+    cfg = verifier_config or default_verifier_config()
+    if detector == "glrt":
+        verifier = DetectorVerifier(GlrtDetector(array, pfa=GLRT_DEFAULT_PFA))
+    elif detector == "k-only":
+        verifier = DetectorVerifier(KOnlyDetector(array, k_threshold_db=cfg.k_threshold_db))
+    else:
+        verifier = AngleVerifier(array, cfg)
     resolver = TwoSourceResolver(array) if policy == "verify" else DropResolver(array)
     return AngleProcessor(**common, verifier=verifier, resolver=resolver)

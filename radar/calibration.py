@@ -25,8 +25,18 @@ import numpy as np
 from scipy import stats
 
 from radar.config import UniformLinearArray
-from radar.errors import check_int, check_real
+from radar.detectors import (
+    FbssL2Detector,
+    GlrtDetector,
+    KOnlyDetector,
+    PatentDetector,
+    StdOnlyDetector,
+    glrt_threshold,
+)
+from radar.errors import ConfigError, check_choice, check_int, check_real, param_error
+from radar.estimate import ml_angles
 from radar.verify import VerifierConfig, verify_snapshots
+from radar.windows import WINDOW_COEFFICIENTS
 
 __all__ = [
     "CalibrationSpec",
@@ -36,6 +46,16 @@ __all__ = [
     "DEFAULT_THRESHOLDS_PATH",
     "load_thresholds",
     "default_verifier_config",
+    "StudySpec",
+    "StudyTrials",
+    "scalloping_gain",
+    "simulate_study",
+    "auc",
+    "roc_curve",
+    "np_threshold",
+    "run_study",
+    "thresholds_document",
+    "load_verifier_config",
 ]
 
 DEFAULT_THRESHOLDS_PATH = Path(__file__).parent / "data" / "default_thresholds.json"
@@ -148,5 +168,333 @@ def load_thresholds(path: Path | str = DEFAULT_THRESHOLDS_PATH) -> dict:
 def default_verifier_config() -> VerifierConfig:
     """The shipped thresholds (``radar/data/default_thresholds.json``)."""
     data = load_thresholds()
+    return VerifierConfig(k_threshold_db=data["k_threshold_db"],
+                          std_threshold_deg=data["std_threshold_deg"])
+
+
+# --------------------------------------------------------------------------------------------
+# The full study (issue 6): Monte Carlo with cell offsets and channel errors, every detector of
+# radar.detectors on the same trials, crossing and Neyman-Pearson thresholds, ROC / AUC per SNR
+# bin, Pd against separation, and "harmful" overlaps.
+# --------------------------------------------------------------------------------------------
+
+ROC_POINTS = 201  # points kept per ROC curve in the outputs (false-alarm grid)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudySpec:
+    """The Monte Carlo of :func:`run_study`.
+
+    Sampled per trial, all uniform: the SNR of the strongest source [dB, per channel, on a
+    bin centre] in [snr_db_low, snr_db_high]; its azimuth inside the FOV; for two-target
+    trials the second source's power ratio in [-overlap_margin_db, 0] dB, its separation in
+    [separation_bw_low, separation_bw_high] beamwidths (either side, kept inside the FOV) and
+    its relative phase in [0, 2 pi). ``cell_offset``: each target also gets its own range and
+    Doppler offset from the cell centre, uniform in [-0.5, 0.5] bins on each axis, and its
+    amplitude is multiplied by the window's response there (:func:`scalloping_gain`, Hann:
+    down to -1.42 dB per axis). ``gain_error_db_std`` / ``phase_error_deg_std``: per trial
+    and channel, Gaussian calibration errors multiplying the signal (not the noise).
+
+    ``pfa``: the single-target false-alarm rate of the Neyman-Pearson thresholds.
+    ``harmful_bound_deg``: an overlap is harmful when the single-target ML angle is farther
+    than this from every true azimuth of the cell.
+    """
+
+    trials: int = 20000  # per class
+    snr_db_low: float = 15.0
+    snr_db_high: float = 40.0
+    overlap_margin_db: float = 10.0
+    separation_bw_low: float = 0.1
+    separation_bw_high: float = 1.0
+    cell_offset: bool = True
+    window: str = "hann"
+    gain_error_db_std: float = 0.0  # [dB]
+    phase_error_deg_std: float = 0.0  # [deg]
+    pfa: float = 0.05
+    harmful_bound_deg: float = 1.0  # [deg]
+    snr_bin_db: float = 5.0  # [dB] width of the per-SNR ROC bins
+    separation_bins: int = 9
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        check_int(owner, "trials", self.trials, minimum=100)
+        check_real(owner, "snr_db_low", self.snr_db_low, low=-20.0, high=80.0)
+        check_real(owner, "snr_db_high", self.snr_db_high, low=self.snr_db_low, high=80.0)
+        check_real(owner, "overlap_margin_db", self.overlap_margin_db, low=0.0, low_open=True)
+        check_real(owner, "separation_bw_low", self.separation_bw_low, low=0.0, low_open=True)
+        check_real(owner, "separation_bw_high", self.separation_bw_high,
+                   low=self.separation_bw_low, high=2.0)
+        if not isinstance(self.cell_offset, bool):
+            raise param_error(owner, "cell_offset", "a bool", self.cell_offset)
+        check_choice(owner, "window", self.window, tuple(WINDOW_COEFFICIENTS))
+        check_real(owner, "gain_error_db_std", self.gain_error_db_std, low=0.0, high=10.0)
+        check_real(owner, "phase_error_deg_std", self.phase_error_deg_std, low=0.0, high=90.0)
+        check_real(owner, "pfa", self.pfa, low=0.0, high=0.5, low_open=True)
+        check_real(owner, "harmful_bound_deg", self.harmful_bound_deg, low=0.0, low_open=True)
+        check_real(owner, "snr_bin_db", self.snr_bin_db, low=0.5)
+        check_int(owner, "separation_bins", self.separation_bins, minimum=1, maximum=100)
+
+
+def scalloping_gain(offset_bins: np.ndarray, window: str = "hann") -> np.ndarray:
+    """Amplitude response of a long window w = a0 - a1 cos at ``offset_bins`` from the bin
+    centre, relative to the centre (1 at 0): [a0 sinc(x) + a1/2 (sinc(x-1) + sinc(x+1))] / a0.
+    Hann at 0.5 bin: 0.8488 (-1.42 dB). Shape of the input."""
+    a0, a1 = WINDOW_COEFFICIENTS[window]
+    x = np.asarray(offset_bins, dtype=float)
+    return (a0 * np.sinc(x) + 0.5 * a1 * (np.sinc(x - 1) + np.sinc(x + 1))) / a0
+
+
+@dataclass(frozen=True)
+class StudyTrials:
+    """Snapshots and their labels. ``single``/``multi`` ``(M, N)``, noise variance 1.
+
+    snr_db (2, M) of the strongest source on a bin centre, per class; ratio_db (M,) and
+    separation_bw (M,) of the second source; azimuths_rad (2, M) of the two sources of the
+    multi class; single_azimuth_rad (M,) of the single class.
+    """
+
+    single: np.ndarray
+    multi: np.ndarray
+    snr_db: np.ndarray
+    ratio_db: np.ndarray
+    separation_bw: np.ndarray
+    azimuths_rad: np.ndarray
+    single_azimuth_rad: np.ndarray
+
+
+def simulate_study(rng: np.random.Generator, array: UniformLinearArray,
+                   spec: StudySpec) -> StudyTrials:
+    """Draw the trials of :class:`StudySpec` (see there for the model)."""
+    n, m = array.n_antennas, spec.trials
+    fov = math.radians(array.fov_deg)
+    snr_db = rng.uniform(spec.snr_db_low, spec.snr_db_high, (2, m))
+    amp1 = np.sqrt(10 ** (snr_db / 10))
+    theta1 = rng.uniform(-fov, fov, (2, m))
+    phase1 = rng.uniform(0, 2 * math.pi, (2, m))
+    ratio_db = rng.uniform(-spec.overlap_margin_db, 0.0, m)
+    sep = rng.uniform(spec.separation_bw_low, spec.separation_bw_high, m)
+    sep_rad = sep * array.beamwidth_rad
+    side = np.where(rng.uniform(size=m) < 0.5, -1.0, 1.0)
+    theta2 = theta1[1] + side * sep_rad
+    outside = np.abs(theta2) > fov
+    theta2[outside] = theta1[1][outside] - side[outside] * sep_rad[outside]
+    still = np.abs(theta2) > fov
+    theta1[1][still] = -sep_rad[still] / 2
+    theta2[still] = sep_rad[still] / 2
+    phase2 = rng.uniform(0, 2 * math.pi, m)
+    amp2 = amp1[1] * 10 ** (ratio_db / 20)
+    # Per target: range and Doppler offsets inside the cell -> scalloping of its amplitude.
+    offsets = rng.uniform(-0.5, 0.5, (3, 2, m))  # (target: single, multi-1, multi-2; axis)
+    if spec.cell_offset:
+        loss = np.prod(scalloping_gain(offsets, spec.window), axis=1)  # (3, M)
+    else:
+        loss = np.ones((3, m))
+    gain_db = rng.standard_normal((2, m, n)) * spec.gain_error_db_std
+    phase_err = np.radians(rng.standard_normal((2, m, n)) * spec.phase_error_deg_std)
+    channel = 10 ** (gain_db / 20) * np.exp(1j * phase_err)  # (2, M, N)
+    noise = (rng.standard_normal((2, m, n)) + 1j * rng.standard_normal((2, m, n))) / math.sqrt(2)
+
+    s_single = (amp1[0] * loss[0] * np.exp(1j * phase1[0]))[:, None] * array.steering(theta1[0])
+    s_multi = ((amp1[1] * loss[1] * np.exp(1j * phase1[1]))[:, None] * array.steering(theta1[1])
+               + (amp2 * loss[2] * np.exp(1j * phase2))[:, None] * array.steering(theta2))
+    single = s_single * channel[0] + noise[0]
+    multi = s_multi * channel[1] + noise[1]
+    return StudyTrials(single=single, multi=multi, snr_db=snr_db, ratio_db=ratio_db,
+                       separation_bw=sep, azimuths_rad=np.stack([theta1[1], theta2]),
+                       single_azimuth_rad=theta1[0])
+
+
+def _finite(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    fin = np.isfinite(x)
+    if not np.any(fin):
+        return np.zeros_like(x)
+    return np.clip(np.where(np.isnan(x), np.inf, x), np.min(x[fin]), np.max(x[fin]))
+
+
+def auc(single_scores: np.ndarray, multi_scores: np.ndarray) -> float:
+    """Area under the ROC: P(multi score > single score) + P(equal) / 2 (Mann-Whitney)."""
+    a, b = np.asarray(single_scores, float), np.asarray(multi_scores, float)
+    big = np.concatenate([a, b])
+    big = np.where(np.isnan(big), np.inf, big)
+    ranks = stats.rankdata(big)
+    rb = ranks[a.size:].sum() - b.size * (b.size + 1) / 2
+    return float(rb / (a.size * b.size))
+
+
+def roc_curve(single_scores: np.ndarray, multi_scores: np.ndarray,
+              points: int = ROC_POINTS) -> dict[str, list[float]]:
+    """(pfa, pd) of the rule ``score >= t``, descending in pfa from (1, 1) to (0, 0).
+
+    Thresholds are single-class order statistics chosen so that about ``points`` false-alarm
+    rates are spread both linearly and logarithmically over [1/M, 1] (the low-Pfa end
+    matters for a gate)."""
+    a = np.sort(np.where(np.isnan(single_scores), np.inf, single_scores))
+    b = np.sort(np.where(np.isnan(multi_scores), np.inf, multi_scores))
+    m = a.size
+    half = max(points // 2, 2)
+    flagged = np.unique(np.concatenate([np.geomspace(1, m, half), np.linspace(1, m, half)])
+                        .round().astype(int))
+    thresholds = a[m - flagged]
+    pfa = 1.0 - np.searchsorted(a, thresholds, side="left") / m
+    pd = 1.0 - np.searchsorted(b, thresholds, side="left") / b.size
+    pfa = np.concatenate([[1.0], pfa, [0.0]])
+    pd = np.concatenate([[1.0], pd, [0.0]])
+    order = np.lexsort((-pd, -pfa))
+    return {"pfa": pfa[order].tolist(), "pd": pd[order].tolist()}
+
+
+def np_threshold(single_scores: np.ndarray, pfa: float) -> float:
+    """Smallest observed threshold t with mean(single >= t) <= pfa (Neyman-Pearson on the
+    simulated single-target class). +inf when even the top score exceeds the budget."""
+    a = np.sort(np.where(np.isnan(single_scores), np.inf, single_scores))
+    allowed = int(math.floor(pfa * a.size))  # at most this many single targets flagged
+    if allowed == 0:
+        return math.inf
+    t = a[a.size - allowed]
+    # ties at t could flag more than `allowed`: step to the next distinct value above
+    if np.mean(a >= t) > pfa:
+        above = a[a > t]
+        return float(above[0]) if above.size else math.inf
+    return float(t)
+
+
+def _rate(x: np.ndarray) -> float | None:
+    return float(np.mean(x)) if x.size else None
+
+
+def run_study(*, seed: int, array: UniformLinearArray, spec: StudySpec,
+              glrt_pfa: float | None = None) -> dict:
+    """Everything issue 6 asks, on one set of trials; JSON-ready dict plus ``"_scores"``
+    (per detector, (single, multi) score arrays) and ``"_trials"`` for plotting.
+
+    Detectors: those of :mod:`radar.detectors`, the patent pair at the crossing thresholds
+    found here; GLRT at its chi-square threshold for ``glrt_pfa`` (default ``spec.pfa``).
+    """
+    rng = np.random.default_rng(seed)
+    trials = simulate_study(rng, array, spec)
+    gs = verify_snapshots(trials.single, spacing_wavelengths=array.spacing_wavelengths,
+                          fov_deg=array.fov_deg, k_threshold_db=0.0, std_threshold_deg=1e9)
+    gm = verify_snapshots(trials.multi, spacing_wavelengths=array.spacing_wavelengths,
+                          fov_deg=array.fov_deg, k_threshold_db=0.0, std_threshold_deg=1e9)
+    t1 = crossing_threshold(gs.k_db, gm.k_db)
+    t2 = crossing_threshold(gs.angle_std_deg, gm.angle_std_deg)
+    glrt_pfa = spec.pfa if glrt_pfa is None else glrt_pfa
+    detectors = [KOnlyDetector(array, k_threshold_db=t1),
+                 StdOnlyDetector(array, std_threshold_deg=t2),
+                 PatentDetector(array, k_threshold_db=t1, std_threshold_deg=t2),
+                 GlrtDetector(array, pfa=glrt_pfa), FbssL2Detector(array)]
+    scores = {d.name: (d.score(trials.single, 1.0), d.score(trials.multi, 1.0))
+              for d in detectors}
+    # fbss-l2 has no closed-form null distribution: its operating point is its NP threshold.
+    detectors[-1].threshold = np_threshold(scores["fbss-l2"][0], spec.pfa)
+
+    # Harmful overlaps: the single-target ML angle is more than the bound from both targets.
+    ml_m = ml_angles(trials.multi, spacing_wavelengths=array.spacing_wavelengths,
+                     fov_deg=array.fov_deg)
+    err_m = np.degrees(np.min(np.abs(ml_m[None, :] - trials.azimuths_rad), axis=0))
+    harmful = err_m > spec.harmful_bound_deg
+    ml_s = ml_angles(trials.single, spacing_wavelengths=array.spacing_wavelengths,
+                     fov_deg=array.fov_deg)
+    err_s = np.degrees(np.abs(ml_s - trials.single_azimuth_rad))
+
+    lo_db, hi_db = spec.snr_db_low, spec.snr_db_high
+    edges = (np.append(np.arange(lo_db, hi_db, spec.snr_bin_db), hi_db) if hi_db > lo_db
+             else np.array([lo_db, hi_db]))
+    sep_edges = np.linspace(spec.separation_bw_low, spec.separation_bw_high,
+                            spec.separation_bins + 1)
+    bin_s = np.clip(np.searchsorted(edges, trials.snr_db[0], side="right") - 1, 0,
+                    edges.size - 2)
+    bin_m = np.clip(np.searchsorted(edges, trials.snr_db[1], side="right") - 1, 0,
+                    edges.size - 2)
+    bin_sep = np.clip(np.searchsorted(sep_edges, trials.separation_bw, side="right") - 1, 0,
+                      spec.separation_bins - 1)
+
+    per_detector = {}
+    for d in detectors:
+        s_single, s_multi = scores[d.name]
+        t_np = np_threshold(s_single, spec.pfa)
+        flag_np = s_multi >= t_np
+        flag_op = s_multi >= d.threshold
+        per_detector[d.name] = {
+            "auc": auc(s_single, s_multi),
+            "operating_threshold": d.threshold if math.isfinite(d.threshold) else None,
+            "operating_pfa": float(np.mean(s_single >= d.threshold)),
+            "operating_pd": float(np.mean(flag_op)),
+            "operating_pd_harmful": _rate(flag_op[harmful]),
+            "np_threshold": t_np if math.isfinite(t_np) else None,
+            "np_pfa": float(np.mean(s_single >= t_np)),
+            "np_pd": float(np.mean(flag_np)),
+            "np_pd_harmful": _rate(flag_np[harmful]),
+            "auc_per_snr_bin": [
+                auc(s_single[bin_s == i], s_multi[bin_m == i])
+                if np.any(bin_s == i) and np.any(bin_m == i) else None
+                for i in range(edges.size - 1)],
+            "np_pd_per_separation_bin": [_rate(flag_np[bin_sep == i])
+                                         for i in range(spec.separation_bins)],
+            "roc": roc_curve(s_single, s_multi),
+            "roc_per_snr_bin": [roc_curve(s_single[bin_s == i], s_multi[bin_m == i], 51)
+                                if np.any(bin_s == i) and np.any(bin_m == i) else None
+                                for i in range(edges.size - 1)],
+        }
+    # The patent's thresholds as NP thresholds on the marginals, for comparison.
+    np_k = np_threshold(scores["k-only"][0], spec.pfa)
+    np_std = np_threshold(scores["std-only"][0], spec.pfa)
+    result = {
+        "k_threshold_db": round(t1, 6),
+        "std_threshold_deg": round(t2, 6),
+        "rule": "crossing point of the single- and two-target densities (TW I470257 [0040], "
+                "[0045])",
+        "np_thresholds": {
+            "pfa": spec.pfa,
+            "k_threshold_db": -np_k if math.isfinite(np_k) else None,
+            "std_threshold_deg": np_std if math.isfinite(np_std) else None,
+            "glrt": per_detector["glrt"]["np_threshold"],
+            "glrt_chi2": glrt_threshold(glrt_pfa, array.n_antennas),
+            "fbss-l2": per_detector["fbss-l2"]["np_threshold"],
+            "patent_scale": per_detector["patent"]["np_threshold"],
+        },
+        "seed": seed,
+        "array": asdict(array),
+        "spec": asdict(spec),
+        "median_k_db": {"single": float(np.median(gs.k_db)), "two": float(np.median(gm.k_db))},
+        "median_std_deg": {"single": float(np.median(gs.angle_std_deg)),
+                           "two": float(np.median(gm.angle_std_deg))},
+        "harmful": {
+            "definition": f"two-target trial whose single-target ML angle is more than "
+                          f"{spec.harmful_bound_deg} deg from both true azimuths",
+            "fraction_of_overlaps": float(np.mean(harmful)),
+            "single_target_exceedance": float(np.mean(err_s > spec.harmful_bound_deg)),
+        },
+        "snr_bin_edges_db": edges.tolist(),
+        "separation_bin_edges_bw": sep_edges.tolist(),
+        "detectors": per_detector,
+        "_scores": scores,
+        "_gate": {"k_db": (gs.k_db, gm.k_db), "std_deg": (gs.angle_std_deg, gm.angle_std_deg)},
+        "_trials": trials,
+    }
+    return result
+
+
+def thresholds_document(study: dict, command: str) -> dict:
+    """The ``thresholds.json`` document of a study: JSON-ready, without the raw arrays."""
+    doc = {k: v for k, v in study.items() if not k.startswith("_")}
+    doc["detectors"] = {name: {k: v for k, v in d.items() if not k.startswith("roc")}
+                        for name, d in study["detectors"].items()}
+    doc["command"] = command
+    return doc
+
+
+def load_verifier_config(path: Path | str) -> VerifierConfig:
+    """A :class:`VerifierConfig` from a ``thresholds.json`` (ours, ``acc-harness
+    calibrate``'s, or any JSON object with ``k_threshold_db`` and ``std_threshold_deg``).
+    A missing file or key, or a bad value, is a :class:`ConfigError`."""
+    try:
+        data = load_thresholds(path)
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"cannot read thresholds file {str(path)!r}: {exc}") from None
+    if not isinstance(data, dict) or not {"k_threshold_db", "std_threshold_deg"} <= set(data):
+        raise ConfigError(f"thresholds file {str(path)!r} must hold a JSON object with "
+                          f"'k_threshold_db' and 'std_threshold_deg'")
     return VerifierConfig(k_threshold_db=data["k_threshold_db"],
                           std_threshold_deg=data["std_threshold_deg"])

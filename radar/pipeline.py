@@ -131,7 +131,14 @@ class AngleProcessor:
         snaps = all_snaps[keep]
         ml = self.estimator.estimate(snaps)
         t1 = time.perf_counter()
-        verdict = self.verifier.verify(snaps) if self.verifier is not None and dets else None
+        verdict = None
+        if self.verifier is not None and dets:
+            if getattr(self.verifier, "needs_noise_variance", False):
+                # detectors that compare with the noise level (GLRT) get each cell's variance
+                verdict = self.verifier.verify(
+                    snaps, noise_variance=np.array([d.noise_variance for d in dets]))
+            else:
+                verdict = self.verifier.verify(snaps)
         t2 = time.perf_counter()
         reports = []
         resolver_calls, flagged, resolver_time = 0, 0, 0.0

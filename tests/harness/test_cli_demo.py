@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from harness.cli import main
+from harness.cli import _command_modules, main
 from harness.demo import run_demo
 
 
@@ -37,7 +37,8 @@ def test_demo_command_prints_the_verdict(capsys):
     (["demo", "--fidelity", "exact"],
      "argument --fidelity: invalid choice: 'exact' (choose from 'fast', 'cube')"),
     (["fly"], "argument command: invalid choice: 'fly' (choose from 'demo', 'scenarios', "
-                "'run', 'compare')"),
+                "'run', 'compare'" + "".join(f", {m.NAME!r}" for m in _command_modules())
+     + ")"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys):
     assert main(argv) == 2

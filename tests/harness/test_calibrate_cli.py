@@ -1,0 +1,136 @@
+"""``acc-harness calibrate``, ``--verifier`` and ``--thresholds``: outputs and one-line errors."""
+
+import json
+
+import pytest
+
+from harness.cli import main
+from harness.loop import RunSpec, run_episode
+from radar.calibration import load_verifier_config
+from scenarios.registry import load_scenario
+
+PNGS = ("fig3_k_hist.png", "fig4_std_hist.png", "roc.png", "roc_per_snr.png",
+        "pd_vs_separation.png")
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cal")
+    assert main(["calibrate", "--trials", "400", "--seed", "3", "--out", str(out)]) == 0
+    return out
+
+
+def test_calibrate_writes_figures_thresholds_and_summary(calibrated, capsys):
+    for name in PNGS:
+        data = (calibrated / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000, name
+    doc = json.loads((calibrated / "thresholds.json").read_text())
+    assert doc["command"] == f"acc-harness calibrate --trials 400 --seed 3 --out {calibrated}"
+    assert doc["rule"].startswith("crossing point")
+    assert 0 < doc["k_threshold_db"] < 60 and 0 < doc["std_threshold_deg"] < 10
+    assert set(doc["detectors"]) == {"k-only", "std-only", "patent", "glrt", "fbss-l2"}
+    assert all(0.5 < d["auc"] <= 1.0 for d in doc["detectors"].values())
+    assert doc["np_thresholds"]["pfa"] == 0.05
+    summary = (calibrated / "summary.md").read_text()
+    assert "| patent |" in summary and "| glrt |" in summary
+    cfg = load_verifier_config(calibrated / "thresholds.json")
+    assert cfg.k_threshold_db == doc["k_threshold_db"]
+
+
+def test_calibrate_is_reproducible_bit_for_bit(calibrated, tmp_path):
+    again = tmp_path / "again"
+    assert main(["calibrate", "--trials", "400", "--seed", "3", "--out", str(again)]) == 0
+    a = json.loads((calibrated / "thresholds.json").read_text())
+    b = json.loads((again / "thresholds.json").read_text())
+    a.pop("command"), b.pop("command")
+    assert a == b
+
+
+def test_calibrate_config_antennas_and_channel_errors(tmp_path):
+    toml = tmp_path / "radar.toml"
+    toml.write_text('[radar]\n"array.fov_deg" = 15.0\nwindow = "hamming"\n')
+    out = tmp_path / "o"
+    assert main(["calibrate", "--config", str(toml), "--antennas", "5", "--trials", "200",
+                 "--snr-db", "20:30", "--gain-error-db", "0.5", "--phase-error-deg", "2",
+                 "--out", str(out)]) == 0
+    doc = json.loads((out / "thresholds.json").read_text())
+    assert doc["array"] == {"n_antennas": 5, "spacing_wavelengths": 0.5, "fov_deg": 15.0}
+    assert doc["spec"]["window"] == "hamming" and doc["spec"]["gain_error_db_std"] == 0.5
+    assert doc["snr_bin_edges_db"] == [20.0, 25.0, 30.0]
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--snr-db", "40:15"], "argument --snr-db: expected LO:HI with finite numbers LO <= HI; "
+                            "got '40:15'"),
+    (["--snr-db", "20"], "argument --snr-db: expected LO:HI with finite numbers LO <= HI; "
+                         "got '20'"),
+    (["--separation-bw", "a:b"], "argument --separation-bw: expected LO:HI with finite "
+                                 "numbers LO <= HI; got 'a:b'"),
+    (["--trials", "5"], "argument --trials: expected an int >= 100; got '5'"),
+    (["--antennas", "2"], "argument --antennas: expected an int >= 3; got '2'"),
+    (["--pfa", "0.9"], "argument --pfa: expected a number in (0, 0.5]; got '0.9'"),
+    (["--traffic-frames", "10"], "argument --traffic-frames: needs --traffic-seeds N with "
+                                 "N >= 1"),
+    (["--snr-db=-30:10"], "the 'snr_db_low' parameter of StudySpec must be a finite float "
+                             "in [-20.0, 80.0]; got -30.0"),
+    (["--separation-bw", "0.1:3"], "the 'separation_bw_high' parameter of StudySpec must be "
+                                   "a finite float in [0.1, 2.0]; got 3.0"),
+])
+def test_calibrate_bad_input_is_one_line_and_exit_code_2(extra, message, tmp_path, capsys):
+    assert main(["calibrate", "--out", str(tmp_path / "x"), *extra]) == 2
+    assert capsys.readouterr().err == f"acc-harness: error: {message}\n"
+    assert not (tmp_path / "x").exists()
+
+
+def test_calibrate_bad_config_files(tmp_path, capsys):
+    bad_key = tmp_path / "k.toml"
+    bad_key.write_text('"array.n_antenas" = 5\n')
+    assert main(["calibrate", "--config", str(bad_key), "--out", str(tmp_path / "x")]) == 2
+    assert capsys.readouterr().err == (
+        "acc-harness: error: unknown radar override 'array.n_antenas': UniformLinearArray has "
+        "no field 'n_antenas'; did you mean 'n_antennas'?\n")
+    missing = tmp_path / "none.toml"
+    assert main(["calibrate", "--config", str(missing), "--out", str(tmp_path / "x")]) == 2
+    assert capsys.readouterr().err == (f"acc-harness: error: argument --config: cannot read "
+                                       f"'{missing}': No such file or directory\n")
+    assert main(["calibrate"]) == 2
+    assert capsys.readouterr().err == ("acc-harness: error: the following arguments are "
+                                       "required: --out\n")
+
+
+def test_verifier_option_is_validated(tmp_path, capsys):
+    assert main(["run", "--scenario", "twin-adjacent-v1", "--policy", "verify", "--verifier",
+                 "mdl", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == ("acc-harness: error: argument --verifier: invalid "
+                                       "choice: 'mdl' (choose from 'patent', 'glrt', "
+                                       "'k-only')\n")
+    with pytest.raises(ValueError, match="the 'detector' parameter of RunSpec must be one of"):
+        RunSpec(policy="verify", seed=0, detector="mdl")
+
+
+@pytest.mark.parametrize("detector", ["glrt", "k-only"])
+def test_closed_loop_runs_with_each_verifier(detector):
+    log = run_episode(load_scenario("twin-adjacent-v1"),
+                      RunSpec(policy="verify", seed=0, max_frames=15, detector=detector))
+    assert len(log.frames) == 15
+    assert sum(f.detections for f in log.frames) > 0
+
+
+def test_run_reads_a_thresholds_file(calibrated, tmp_path, capsys):
+    assert main(["run", "--scenario", "twin-adjacent-v1", "--policy", "verify", "--thresholds",
+                 str(calibrated / "thresholds.json"), "--max-frames", "5",
+                 "--out", str(tmp_path / "r")]) == 0
+    assert main(["run", "--scenario", "twin-adjacent-v1", "--policy", "verify", "--thresholds",
+                 str(tmp_path / "no.json"), "--out", str(tmp_path / "r")]) == 2
+    assert capsys.readouterr().err.startswith("acc-harness: error: cannot read thresholds file")
+
+
+def test_calibrate_adds_traffic_distributions(tmp_path):
+    out = tmp_path / "t"
+    assert main(["calibrate", "--trials", "200", "--traffic-seeds", "1", "--traffic-frames",
+                 "15", "--out", str(out)]) == 0
+    doc = json.loads((out / "thresholds.json").read_text())
+    t = doc["traffic"]
+    assert t["scenario"] == "dense-highway-v1" and t["seeds"] == 1 and t["max_frames"] == 15
+    assert t["single_cells"] > 0
+    assert "Traffic (dense-highway-v1, 1 seeds)" in (out / "summary.md").read_text()
