@@ -6,7 +6,7 @@ PIP_VERSION := 26.3
 # The pins also govern pip's isolated build environment (setuptools), not only the install.
 export PIP_CONSTRAINT := $(CURDIR)/constraints.txt
 
-.PHONY: venv test demo bench bench-tracker lock clean
+.PHONY: venv test demo bench bench-tracker regress lock clean
 
 venv: $(VENV)/.installed
 
@@ -24,6 +24,10 @@ test: venv
 demo: venv
 	$(BIN)/acc-harness demo
 	$(BIN)/acc-harness compare --scenario twin-adjacent-v1 --seeds 4 --out out/demo
+
+# CI scenario regression: the ci suite against tests/data/golden (also run by make test).
+regress: venv
+	$(BIN)/acc-harness regress --no-progress
 
 bench: venv
 	$(BIN)/python benchmarks/radar_angles.py

@@ -1,0 +1,223 @@
+"""Benchmark sweeps: every (scenario, seed, policy) run once, on a chosen executor.
+
+Executors (:data:`EXECUTORS`):
+
+- ``serial``: in this process, in key order;
+- ``process``: a local :class:`concurrent.futures.ProcessPoolExecutor` (spawned workers);
+- ``dask``: :mod:`dask.distributed`, a ``LocalCluster`` of single-threaded worker processes,
+  or the running cluster at ``scheduler`` (``tcp://host:8786``); its workers must have
+  acc-harness installed at the same version.
+
+A run is a pure function of its :class:`Job` (the run's seed is the only randomness, see
+:mod:`harness.loop`), so every executor gives the same result files bit for bit apart from
+``timing``. Workers only compute; this process writes each result as it arrives
+(:class:`harness.store.ResultStore`, atomic), so remote workers need no shared file system.
+A run that raises is stored as ``status: "failed"`` with its traceback and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+from harness.store import ResultStore, run_key
+
+__all__ = ["Job", "EXECUTORS", "execute_job", "execute_jobs", "make_jobs", "sweep_config",
+           "run_sweep", "pending_jobs"]
+
+EXECUTORS = ("serial", "process", "dask")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Job:
+    """One run of a sweep. ``scenario``: a registered name or a path to a scenario file;
+    ``scenario_name``: the name inside it (the key uses it); ``max_frames``: frames of 0.05 s
+    (None: the full scenario); ``time_gap_s``: ACC time gap [s] (None: the scenario's)."""
+
+    scenario: str
+    scenario_name: str
+    seed: int
+    policy: str
+    max_frames: int | None = None
+    time_gap_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"the 'seed' parameter of Job must be an int >= 0; "
+                             f"got {self.seed!r}")
+        if self.time_gap_s is not None and not self.time_gap_s > 0:
+            raise ValueError(f"the 'time_gap_s' parameter of Job must be > 0 or None; "
+                             f"got {self.time_gap_s!r}")
+
+    @property
+    def key(self) -> str:
+        return run_key(self.scenario_name, self.policy, self.seed)
+
+
+def execute_job(job: Job) -> dict:
+    """Run one job and return its result document; never raises for a failing run."""
+    doc: dict = {"key": job.key, "scenario": job.scenario_name, "seed": job.seed,
+                 "policy": job.policy, "max_frames": job.max_frames,
+                 "time_gap_s": job.time_gap_s}
+    try:
+        from harness.loop import RunSpec, run_episode
+        from harness.metrics import episode_metrics, episode_timing
+        from scenarios.registry import load_scenario
+
+        scenario = load_scenario(job.scenario)
+        log = run_episode(scenario, RunSpec(policy=job.policy, seed=job.seed,
+                                            max_frames=job.max_frames,
+                                            time_gap_s=job.time_gap_s))
+        doc.update(status="ok", frames=len(log.frames), sampled=dict(log.sampled),
+                   metrics=episode_metrics(log), timing=episode_timing(log))
+    except Exception as exc:  # recorded, and the sweep goes on
+        doc.update(status="failed", error=f"{type(exc).__name__}: {exc}",
+                   traceback=traceback.format_exc())
+    return doc
+
+
+def make_jobs(scenarios: Sequence[tuple[str, str]], seeds: Sequence[int],
+              policies: Sequence[str], *, max_frames: int | None = None,
+              time_gap_s: float | None = None) -> list[Job]:
+    """Every combination, sorted by key. ``scenarios``: (name or path, name inside)."""
+    jobs = [Job(scenario=src, scenario_name=name, seed=s, policy=p, max_frames=max_frames,
+                time_gap_s=time_gap_s)
+            for src, name in scenarios for s in seeds for p in policies]
+    keys = [j.key for j in jobs]
+    if len(set(keys)) != len(keys):
+        raise ValueError("the sweep names a scenario, seed or policy twice")
+    return sorted(jobs, key=lambda j: j.key)
+
+
+def sweep_config(jobs: Sequence[Job]) -> dict:
+    """What determines the sweep's numbers: the runs, each scenario's full definition, the
+    defaults of a :class:`~harness.loop.RunSpec` and the shipped verifier thresholds (hashed
+    into the manifest)."""
+    from harness.loop import RunSpec
+    from radar.calibration import default_verifier_config
+    from scenarios.registry import load_scenario
+
+    sources = sorted({(j.scenario, j.scenario_name) for j in jobs})
+    return {
+        "runs": sorted(j.key for j in jobs),
+        "max_frames": sorted({j.max_frames or 0 for j in jobs}),
+        "time_gap_s": sorted({j.time_gap_s or 0.0 for j in jobs}),
+        "scenarios": {name: repr(load_scenario(src)) for src, name in sources},
+        # every default of a run (radar, tracker, ...), whatever fields RunSpec grows
+        "run_defaults": repr(RunSpec(policy="off", seed=0)),
+        "verifier": repr(default_verifier_config()),
+    }
+
+
+def pending_jobs(jobs: Sequence[Job], store: ResultStore) -> list[Job]:
+    """The jobs without a result file or whose result is ``failed``."""
+    return [j for j in jobs if store.status(j.key) != "ok"]
+
+
+def _serial(jobs: Sequence[Job], workers: int, scheduler: str | None) -> Iterator[dict]:
+    for job in jobs:
+        yield execute_job(job)
+
+
+def _process(jobs: Sequence[Job], workers: int, scheduler: str | None) -> Iterator[dict]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = multiprocessing.get_context("spawn")  # no forked threads or inherited state
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with _single_threaded_children():  # the workers are spawned while submitting
+            futures = [pool.submit(execute_job, j) for j in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+# One BLAS / OpenMP thread per worker process (as dask's nanny does): K workers on K cores
+# otherwise oversubscribe them. A value the user has set is kept.
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    added = [k for k in _THREAD_ENV if k not in os.environ]
+    for k in added:
+        os.environ[k] = "1"
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
+def _dask(jobs: Sequence[Job], workers: int, scheduler: str | None) -> Iterator[dict]:
+    import logging
+
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise RuntimeError("--executor dask needs dask.distributed: "
+                           "pip install -c constraints.txt 'dask[distributed]'") from exc
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.WARNING)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(execute_job, j, key=f"acc-harness-{j.key}", pure=False)
+                   for j in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+_EXECUTORS: dict[str, Callable[[Sequence[Job], int, str | None], Iterator[dict]]] = {
+    "serial": _serial, "process": _process, "dask": _dask}
+
+
+def execute_jobs(jobs: Sequence[Job], *, executor: str = "serial", workers: int = 1,
+                 scheduler: str | None = None) -> Iterator[dict]:
+    """The result documents of ``jobs`` as they finish (in completion order)."""
+    if executor not in _EXECUTORS:
+        raise ValueError(f"the 'executor' parameter must be one of {', '.join(EXECUTORS)}; "
+                         f"got {executor!r}")
+    return _EXECUTORS[executor](jobs, workers, scheduler)
+
+
+def run_sweep(jobs: Sequence[Job], store: ResultStore, *, executor: str = "serial",
+              workers: int = 1, scheduler: str | None = None, progress: bool = False,
+              on_result: Callable[[dict], None] | None = None) -> dict[str, int]:
+    """Run ``jobs`` and store each result as it arrives; ``{"ok": n, "failed": m}`` of the
+    runs done now. ``progress``: a tqdm bar with an ETA on stderr."""
+    if executor not in _EXECUTORS:
+        raise ValueError(f"the 'executor' parameter of run_sweep must be one of "
+                         f"{', '.join(EXECUTORS)}; got {executor!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"the 'workers' parameter of run_sweep must be an int >= 1; "
+                         f"got {workers!r}")
+    if scheduler is not None and executor != "dask":
+        raise ValueError("a scheduler address needs the dask executor")
+    import sys
+
+    from tqdm import tqdm
+
+    counts = {"ok": 0, "failed": 0}
+    if not jobs:
+        return counts
+    with tqdm(total=len(jobs), unit="run", disable=not progress, file=sys.stderr,
+              smoothing=0.1) as bar:
+        for doc in _EXECUTORS[executor](jobs, workers, scheduler):
+            store.write_result(doc)
+            counts[doc["status"]] += 1
+            bar.set_postfix(failed=counts["failed"], refresh=False)
+            bar.update(1)
+            if on_result is not None:
+                on_result(doc)
+    return counts

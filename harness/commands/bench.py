@@ -1,0 +1,117 @@
+"""``acc-harness bench``: a benchmark sweep, every (scenario, seed, policy) once.
+
+Results go to ``DIR/runs/<key>.json`` as each run finishes (atomic writes), with
+``DIR/manifest.json`` written first; ``--resume`` runs only what is missing or failed, and
+refuses a folder whose manifest has another config hash. At the end ``acc-harness report DIR``
+runs on the folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+NAME = "bench"
+HELP = "benchmark sweep over scenarios x seeds x policies (serial, process pool or dask)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from harness.bench import EXECUTORS
+    from harness.cli import _policy_list, _seed_count
+    from harness.suites import SUITES
+
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument("--suite", choices=SUITES, help="a named suite")
+    what.add_argument("--scenarios", help="comma-separated registered names or .toml paths")
+    parser.add_argument("--seeds", type=_seed_count, default=None,
+                        help="seeds 0..N-1 (default: the suite's; 1 with --scenarios)")
+    parser.add_argument("--policies", type=_policy_list, default=None,
+                        help="comma-separated (default: the suite's, or off,verify,always,"
+                             "oracle)")
+    parser.add_argument("--max-frames", type=_seed_count, default=None,
+                        help="frames per run (default: the suite's; full scenarios)")
+    parser.add_argument("--executor", choices=EXECUTORS, default="serial")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="dask scheduler address, e.g. tcp://10.0.0.1:8786 (default: a "
+                             "LocalCluster)")
+    parser.add_argument("--workers", type=_seed_count, default=None, metavar="K",
+                        help="local worker processes (default: the CPU count)")
+    parser.add_argument("--out", required=True, help="sweep folder")
+    parser.add_argument("--resume", action="store_true",
+                        help="run only what is missing or failed in --out")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-report", action="store_true",
+                        help="do not run acc-harness report at the end")
+
+
+def run(args: argparse.Namespace, command_line: str) -> int:
+    from harness.bench import make_jobs, pending_jobs, run_sweep, sweep_config
+    from harness.cli import UsageError
+    from harness.compare import DEFAULT_POLICIES
+    from harness.store import ResultStore
+    from harness.suites import get_suite
+    from scenarios.registry import load_scenario
+
+    if args.scheduler is not None and args.executor != "dask":
+        raise UsageError("argument --scheduler: needs --executor dask")
+    if args.workers is not None and args.executor == "serial":
+        raise UsageError("argument --workers: needs --executor process or dask")
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("argument --workers: the cluster at --scheduler has its own workers")
+    if args.executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--executor dask needs dask.distributed: .venv/bin/pip install "
+                             "-c constraints.txt 'dask[distributed]'") from None
+    if args.suite is not None:
+        suite = get_suite(args.suite)
+        sources = list(suite.scenarios)
+        seeds = suite.seeds if args.seeds is None else tuple(range(args.seeds))
+        policies = args.policies or suite.policies
+        max_frames = args.max_frames or suite.max_frames
+    else:
+        sources = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+        if not sources:
+            raise UsageError(f"argument --scenarios: expected a comma-separated list; "
+                             f"got {args.scenarios!r}")
+        seeds = tuple(range(args.seeds or 1))
+        policies = args.policies or DEFAULT_POLICIES
+        max_frames = args.max_frames
+    scenarios = [(src, load_scenario(src).name) for src in sources]  # bad names: exit 2
+    try:
+        jobs = make_jobs(scenarios, seeds, policies, max_frames=max_frames)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    store = ResultStore(Path(args.out))
+    config = sweep_config(jobs)
+    old = store.read_manifest()
+    if args.resume:
+        if old is not None:
+            from harness.store import config_hash
+
+            if old["config_hash"] != config_hash(config):
+                raise UsageError(f"{args.out}: the folder holds a sweep with another config "
+                                 f"(hash {old['config_hash']}); --resume needs the same "
+                                 f"scenarios, seeds, policies and frames")
+    elif old is not None or store.results():
+        raise UsageError(f"{args.out}: the folder already holds a sweep; pass --resume or "
+                         f"choose another --out")
+    manifest = store.write_manifest(command=command_line, config=config)
+    todo = pending_jobs(jobs, store) if args.resume else jobs
+    workers = args.workers or (os.cpu_count() or 1)
+    workers = 1 if args.executor == "serial" else workers
+    print(f"bench: {len(jobs)} runs ({len(sources)} scenarios x {len(seeds)} seeds x "
+          f"{len(policies)} policies), {len(todo)} to run on {args.executor}"
+          + ("" if args.executor == "serial" or args.scheduler else f" x {workers}")
+          + f", config {manifest['config_hash']} -> {args.out}", flush=True)
+    counts = run_sweep(todo, store, executor=args.executor, workers=workers,
+                       scheduler=args.scheduler, progress=not args.no_progress)
+    print(f"bench: {counts['ok']} ok, {counts['failed']} failed", flush=True)
+    if not args.no_report:
+        from harness.sweep_report import write_report
+
+        summary = write_report(store.root)
+        print(f"report: {summary['ok']} of {summary['runs']} runs ok -> {args.out}/summary.md")
+    return 1 if counts["failed"] else 0
