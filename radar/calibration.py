@@ -2,8 +2,11 @@
 
 The patent sets T1 (on K) and T2 (on the pair-angle std) where the simulated distributions for
 one target and for several targets cross (Figures 3 and 4, [0040] and [0045]). This module
-draws those snapshots and finds the crossings; ``scripts/calibrate_defaults.py`` runs it on the
-default array and writes ``radar/data/default_thresholds.json``, which the harness loads.
+draws those snapshots and finds the crossings. The full study (:func:`run_study`, also
+Neyman-Pearson thresholds, ROC/AUC of the alternative detectors) is ``acc-harness calibrate``;
+its ``thresholds.json`` on the default array is shipped as ``radar/data/default_thresholds.json``,
+which the harness loads. :func:`calibrate` is the earlier, smaller Monte Carlo without in-cell
+offsets, kept for quick checks.
 
 Snapshot model: r = sum_i s_i a(theta_i) + n, n ~ CN(0, I), so the SNR of the strongest source
 is |s_1|^2 per channel. Sampled per trial (all uniform):

@@ -192,7 +192,7 @@ def verify_snapshots(snapshots: np.ndarray, *, spacing_wavelengths: float, fov_d
 @dataclass(frozen=True, kw_only=True)
 class VerifierConfig:
     """Thresholds of the gate. Defaults come from ``radar/data/default_thresholds.json``,
-    written by ``scripts/calibrate_defaults.py`` (see :func:`radar.calibration_defaults`)."""
+    written by ``acc-harness calibrate`` (see :func:`radar.calibration.default_verifier_config`)."""
 
     k_threshold_db: float
     std_threshold_deg: float
