@@ -33,7 +33,7 @@ def test_policies_of_one_seed_start_on_the_same_traffic():
 
 
 def test_open_loop_replays_identical_geometry_for_every_policy():
-    logs = {p: run_open_loop(MASKED, RunSpec(policy=p, seed=1, max_frames=120))
+    logs = {p: run_open_loop(MASKED, RunSpec(policy=p, seed=1, max_frames=200))
             for p in ("off", "verify")}
     assert logs["off"].truth_points == logs["verify"].truth_points
     assert logs["off"].ego_accels_mps2 == logs["verify"].ego_accels_mps2
