@@ -24,6 +24,7 @@ from harness.metrics import METRIC_KEYS, episode_metrics, episode_timing
 from scenarios.schema import Scenario
 
 __all__ = ["ComparisonResult", "compare_policies", "paired_stats", "summary_markdown",
+           "format_cell",
            "DEFAULT_POLICIES", "BOOTSTRAP_RESAMPLES"]
 
 DEFAULT_POLICIES = ("off", "verify", "always", "oracle")
@@ -106,7 +107,8 @@ def compare_policies(scenario: Scenario, *, seeds: Sequence[int], policies: Sequ
     return ComparisonResult(summary=summary, logs=logs)
 
 
-def _fmt(v: object) -> str:
+def format_cell(v: object) -> str:
+    """A number for a Markdown table (3 significant digits; — for undefined)."""
     if v is None:
         return "—"
     if isinstance(v, float):
@@ -123,15 +125,17 @@ def summary_markdown(summary: dict) -> str:
              f"{' (open loop)' if summary['open_loop'] else ''}", "",
              "| metric | " + " | ".join(pols) + " |", "|---|" + "---|" * len(pols)]
     for k in METRIC_KEYS:
-        lines.append(f"| {k} | " + " | ".join(_fmt(summary["policies"][p]["metrics"][k])
+        lines.append(f"| {k} | " + " | ".join(format_cell(summary["policies"][p]["metrics"][k])
                                              for p in pols) + " |")
     for name, table in summary["paired"].items():
         lines += ["", f"## {name} (paired over seeds)", "",
                   "| metric | delta | 95 % CI (bootstrap) | p (Wilcoxon) |", "|---|---|---|---|"]
         for k in METRIC_KEYS:
             s = table[k]
-            ci = "—" if s["ci95"] is None else f"[{_fmt(s['ci95'][0])}, {_fmt(s['ci95'][1])}]"
-            lines.append(f"| {k} | {_fmt(s['delta'])} | {ci} | {_fmt(s['p_value'])} |")
+            ci = ("—" if s["ci95"] is None
+                  else f"[{format_cell(s['ci95'][0])}, {format_cell(s['ci95'][1])}]")
+            lines.append(f"| {k} | {format_cell(s['delta'])} | {ci} | "
+                         f"{format_cell(s['p_value'])} |")
     if summary.get("timing"):
         keys = sorted(next(iter(summary["timing"].values())))
         lines += ["", "## Wall time per frame [ms] (not deterministic)", "",

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from harness.compare import PLOT_KEYS, paired_stats
+from harness.compare import PLOT_KEYS, format_cell, paired_stats
 from harness.metrics import METRIC_KEYS
 from harness.report import json_ready, plot_metrics, write_atomic
 from harness.store import ResultStore
@@ -27,15 +27,7 @@ from harness.store import ResultStore
 __all__ = ["mean_ci95", "summarise", "summary_markdown", "runs_csv", "write_report"]
 
 
-def _fmt(v: object) -> str:
-    """A number for a Markdown table (3 significant digits; — for undefined)."""
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "—"
-        return f"{v:.3g}" if abs(v) < 1e4 else f"{v:.3e}"
-    return str(v)
+_fmt = format_cell
 
 
 def mean_ci95(values: Sequence[float | None]) -> dict[str, object]:

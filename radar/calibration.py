@@ -64,6 +64,17 @@ __all__ = [
 DEFAULT_THRESHOLDS_PATH = Path(__file__).parent / "data" / "default_thresholds.json"
 
 
+def _check_common_spec(spec: object, owner: str) -> None:
+    """The fields CalibrationSpec and StudySpec share."""
+    check_int(owner, "trials", spec.trials, minimum=100)
+    check_real(owner, "snr_db_low", spec.snr_db_low, low=-20.0, high=80.0)
+    check_real(owner, "snr_db_high", spec.snr_db_high, low=spec.snr_db_low, high=80.0)
+    check_real(owner, "overlap_margin_db", spec.overlap_margin_db, low=0.0, low_open=True)
+    check_real(owner, "separation_bw_low", spec.separation_bw_low, low=0.0, low_open=True)
+    check_real(owner, "separation_bw_high", spec.separation_bw_high,
+               low=spec.separation_bw_low, high=2.0)
+
+
 @dataclass(frozen=True, kw_only=True)
 class CalibrationSpec:
     trials: int = 20000  # per class
@@ -75,13 +86,7 @@ class CalibrationSpec:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        check_int(owner, "trials", self.trials, minimum=100)
-        check_real(owner, "snr_db_low", self.snr_db_low, low=-20.0, high=80.0)
-        check_real(owner, "snr_db_high", self.snr_db_high, low=self.snr_db_low, high=80.0)
-        check_real(owner, "overlap_margin_db", self.overlap_margin_db, low=0.0, low_open=True)
-        check_real(owner, "separation_bw_low", self.separation_bw_low, low=0.0, low_open=True)
-        check_real(owner, "separation_bw_high", self.separation_bw_high,
-                   low=self.separation_bw_low, high=2.0)
+        _check_common_spec(self, owner)
 
 
 def simulate_snapshots(rng: np.random.Generator, array: UniformLinearArray,
@@ -220,13 +225,7 @@ class StudySpec:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        check_int(owner, "trials", self.trials, minimum=100)
-        check_real(owner, "snr_db_low", self.snr_db_low, low=-20.0, high=80.0)
-        check_real(owner, "snr_db_high", self.snr_db_high, low=self.snr_db_low, high=80.0)
-        check_real(owner, "overlap_margin_db", self.overlap_margin_db, low=0.0, low_open=True)
-        check_real(owner, "separation_bw_low", self.separation_bw_low, low=0.0, low_open=True)
-        check_real(owner, "separation_bw_high", self.separation_bw_high,
-                   low=self.separation_bw_low, high=2.0)
+        _check_common_spec(self, owner)
         if not isinstance(self.cell_offset, bool):
             raise param_error(owner, "cell_offset", "a bool", self.cell_offset)
         check_choice(owner, "window", self.window, tuple(WINDOW_COEFFICIENTS))
