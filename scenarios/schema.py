@@ -949,18 +949,19 @@ def _actor(value: object, index: int) -> ActorSpec:
     return ActorSpec(**kwargs)
 
 
-def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
+def flatten_dotted(table: dict, prefix: str = "") -> dict[str, object]:
+    """Nested TOML tables as dotted keys: {"a": {"b": 1}} -> {"a.b": 1}."""
     out: dict[str, object] = {}
     for k, v in table.items():
         if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
+            out.update(flatten_dotted(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out
 
 
 def _radar(value: object) -> dict[str, RadarValue]:
-    flat = _flatten(_table(value, "[radar]"))
+    flat = flatten_dotted(_table(value, "[radar]"))
     for k, v in flat.items():
         ok = isinstance(v, (bool, int, str)) or (isinstance(v, float) and math.isfinite(v))
         if not ok:
@@ -971,7 +972,7 @@ def _radar(value: object) -> dict[str, RadarValue]:
 
 def _samples(value: object) -> tuple[SampleRange, ...]:
     out = []
-    for path, v in _flatten(_table(value, "[sample]")).items():
+    for path, v in flatten_dotted(_table(value, "[sample]")).items():
         if isinstance(v, str):
             out.append(SampleRange(path=path, same_as=v))
             continue

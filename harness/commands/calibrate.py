@@ -26,6 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.cli import _int_at_least
+from scenarios.schema import flatten_dotted
+
 NAME = "calibrate"
 HELP = "verifier calibration: K / std histograms, thresholds, ROC against the alternatives"
 
@@ -42,19 +45,6 @@ def _range(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(f"expected LO:HI with finite numbers LO <= HI; "
                                          f"got {text!r}")
     return lo, hi
-
-
-def _int_at_least(minimum: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an int >= {minimum}; "
-                                             f"got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an int >= {minimum}; got {text!r}")
-        return value
-    return parse
 
 
 def _fraction(text: str) -> float:
@@ -110,16 +100,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output folder")
 
 
-def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
-    out: dict[str, object] = {}
-    for k, v in table.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def load_radar_config(path: str | None, antennas: int | None):
     """The default :class:`RadarConfig` with the TOML's dotted overrides (top level or under
     a ``[radar]`` table) and ``--antennas`` applied."""
@@ -139,7 +119,7 @@ def load_radar_config(path: str | None, antennas: int | None):
             raise UsageError(f"argument --config: {path!r} is not valid TOML: {exc}") from None
         if set(data) == {"radar"} and isinstance(data["radar"], dict):
             data = data["radar"]
-        overrides = _flatten(data)
+        overrides = flatten_dotted(data)
     if antennas is not None:
         overrides["array.n_antennas"] = antennas
     return apply_radar_overrides(RadarConfig(), overrides)
