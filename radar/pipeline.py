@@ -39,6 +39,12 @@ Resolver calls. The flagged detections of a frame go to the resolver in one
 ``resolve_many`` call when it has one (all the resolvers of :mod:`radar.resolve` do; the
 results per detection are those of ``resolve``), otherwise one ``resolve`` call each.
 
+Model order of a split. With a :class:`~radar.order.VehicleModelOrder` (``order=``), a
+detection the resolver split into two sources that cannot be two vehicles (closer across the
+line of sight than one vehicle outline, or a second source with almost no power: see
+:mod:`radar.order`) is handed on as one: the single-source ML angle with its CRB variance, as
+for a detection the gate calls reliable. ``ProcessedFrame.splits_merged`` counts them.
+
 Forced reactions. ``process(frame, force_resolve=...)`` sends the listed detections (indices
 into ``frame.detections``) to the resolver whatever the verifier says, as if flagged (their
 verdict is still computed and reported): the harness's track memory uses it (a verdict that
@@ -63,6 +69,7 @@ import numpy as np
 from radar.bounds import single_source_crb_rad2
 from radar.config import FmcwWaveform, UniformLinearArray
 from radar.estimate import AngleEstimator, ml_angles, visible_half_angle_deg
+from radar.order import VehicleModelOrder
 from radar.resolve import AngleHypothesis, Resolver
 from radar.types import Detection, RadarFrame
 from radar.verify import Verifier
@@ -115,6 +122,7 @@ class ProcessedFrame:
     verifier_time_s: float
     resolver_time_s: float
     forced: int = 0  # resolver calls forced by ``force_resolve`` on detections verified reliable
+    splits_merged: int = 0  # splits the model order (``order``) handed on as one vehicle
 
 
 class AngleProcessor:
@@ -122,15 +130,19 @@ class AngleProcessor:
 
     def __init__(self, *, array: UniformLinearArray, waveform: FmcwWaveform,
                  estimator: AngleEstimator, verifier: Verifier | None = None,
-                 resolver: Resolver | None = None) -> None:
+                 resolver: Resolver | None = None,
+                 order: VehicleModelOrder | None = None) -> None:
         if verifier is not None and resolver is None:
             raise ValueError("a verifier needs a resolver to react to unreliable angles "
                              "(use DropResolver to drop them)")
+        if order is not None and resolver is None:
+            raise ValueError("a model order (order=) needs a resolver whose splits it decides")
         self.array = array
         self.waveform = waveform
         self.estimator = estimator
         self.verifier = verifier
         self.resolver = resolver
+        self.order = order
 
     def _ml_hypothesis(self, azimuth: float, det: Detection) -> tuple[AngleHypothesis, ...]:
         if not math.isfinite(azimuth):
@@ -204,11 +216,17 @@ class AngleProcessor:
                             strict=True))
         reports = []
         resolver_time = 0.0
+        merged = 0
         for i, (det_index, det) in enumerate(zip(index, dets, strict=True)):
             if calls[i]:
                 res = resolved[i]
                 resolver_time += res.elapsed_s
                 angles = res.angles
+                if (self.order is not None and len(angles) == 2
+                        and not self.order.two_vehicles(angles, det.range_m)):
+                    # one vehicle: what a reliable detection hands on (radar.order)
+                    angles = self._ml_hypothesis(float(ml[i]), det)
+                    merged += 1
             else:
                 angles = self._ml_hypothesis(float(ml[i]), det)
             sig_r, sig_rr = measurement_sigmas(det, self.waveform, n)
@@ -226,4 +244,5 @@ class AngleProcessor:
                               estimator_time_s=t1 - t0, verifier_time_s=t2 - t1,
                               resolver_time_s=resolver_time,
                               forced=sum(f and ok is not False
-                                         for f, ok in zip(forced, reliable, strict=True)))
+                                         for f, ok in zip(forced, reliable, strict=True)),
+                              splits_merged=merged)

@@ -13,7 +13,7 @@ name         angle chain
 ``oracle``   no radar: the ACC follows the ground-truth lead
 ===========  ==================================================================================
 
-Only ``verify`` takes keys (``off+gate=glrt`` is refused):
+Only ``verify`` takes keys, and ``always`` takes ``order`` (``off+gate=glrt`` is refused):
 
 ==========  ===============================================  ==========================
 key         meaning                                          default
@@ -30,6 +30,12 @@ key         meaning                                          default
 ``react``   recompute (two-source ML), drop (range and        recompute
             range rate only), inflate (ML angle, variance
             widened by one beamwidth / sqrt 12)
+``order``   the model order of a split (react=recompute,       :data:`DEFAULT_ORDER`
+            and always): glrt (the resolver's GLRT: two
+            point sources against white noise), vehicle
+            (then one vehicle unless the two sources are
+            farther apart than one vehicle outline and the
+            weaker has real power; :mod:`radar.order`)
 ``memory``  on: the verdict lives on the track               off
             (:mod:`harness.loop.perception`)
 ``clear``   reliable verdicts in a row that clear a track    :data:`DEFAULT_CLEAR`
@@ -75,12 +81,13 @@ from radar.detectors import (
     StdOnlyDetector,
 )
 from radar.estimate import MlAngleEstimator
+from radar.order import ORDERS, VehicleModelOrder
 from radar.pipeline import AngleProcessor
 from radar.resolve import REACTIONS, DropResolver, InflateResolver, TwoSourceResolver
 from radar.verify import AngleVerifier, VerifierConfig
 
 __all__ = ["NAMES", "ALIASES", "POLICIES", "GATES", "VERIFIERS", "KEYS", "DEFAULT_CLEAR",
-           "TRIGGERS", "default_trigger", "DEFAULT_PROBATION",
+           "TRIGGERS", "default_trigger", "DEFAULT_PROBATION", "ORDERS", "DEFAULT_ORDER",
            "PolicySpec", "PolicyError", "parse_policy", "canonical_policy", "with_gate",
            "policy_table", "build_angle_processor"]
 
@@ -91,7 +98,10 @@ POLICIES = ("off", "verify", "verify-drop", "always", "oracle")
 GATES = ("patent", "k-only", "std-only", "glrt", "patent-snr")
 VERIFIERS = GATES  # the choices of --verifier (sugar for +gate=)
 MEMORY = ("off", "on")
-KEYS = ("gate", "t1", "t2", "pfa", "react", "memory", "clear", "trigger", "probation")
+KEYS = ("gate", "t1", "t2", "pfa", "react", "order", "memory", "clear", "trigger",
+        "probation")
+# The model order of a split (radar.order): "glrt" is the resolver's own decision.
+DEFAULT_ORDER = "glrt"
 # What puts a track under memory (harness.loop.perception.VerdictMemory): "flag", a detection
 # the gate flagged; "split", a detection the two-source resolver split into two sources (GLRT
 # model order, radar.resolve), so that a single car the gate falsely flags, which the resolver
@@ -132,6 +142,7 @@ _VALUE_HELP = {
     "t2": "a number > 0 (pair-angle std threshold [deg])",
     "pfa": "a number in (0, 0.5] (false-alarm rate)",
     "react": "one of " + ", ".join(REACTIONS),
+    "order": "one of " + ", ".join(ORDERS),
     "memory": "one of " + ", ".join(MEMORY),
     "clear": f"an int in [1, {MAX_CLEAR}] (reliable verdicts in a row)",
     "trigger": "one of " + ", ".join(TRIGGERS),
@@ -149,23 +160,33 @@ def _number(x: float) -> str:
 
 
 def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
-             trigger: str | None = None, probation: bool | None = None) -> str | None:
+             trigger: str | None = None, probation: bool | None = None,
+             order: str = DEFAULT_ORDER) -> str | None:
     """What is wrong with these values, in words (None: a valid spec)."""
     if name not in NAMES:
         return (f"unknown policy name {name!r}; expected one of {', '.join(NAMES)} "
                 f"(aliases: {', '.join(ALIASES)})")
     given = [k for k, v in (("gate", gate != "patent"), ("t1", t1 is not None),
                             ("t2", t2 is not None), ("pfa", pfa is not None),
-                            ("react", react != "recompute"), ("memory", memory),
+                            ("react", react != "recompute"), ("order", order != DEFAULT_ORDER),
+                            ("memory", memory),
                             ("clear", clear is not None),
                             ("trigger", trigger is not None),
                             ("probation", probation is not None)) if v]
-    if name != "verify" and given:
-        return f"{name} takes no keys (only verify does); got {', '.join(given)}"
+    if name == "always" and [k for k in given if k != "order"]:
+        return (f"always takes only the key order; got "
+                f"{', '.join(k for k in given if k != 'order')}")
+    if name not in ("verify", "always") and given:
+        return f"{name} takes no keys (only verify and always do); got {', '.join(given)}"
     if gate not in GATES:
         return f"gate must be {_VALUE_HELP['gate']}; got {gate!r}"
     if react not in REACTIONS:
         return f"react must be {_VALUE_HELP['react']}; got {react!r}"
+    if order not in ORDERS:
+        return f"order must be {_VALUE_HELP['order']}; got {order!r}"
+    if order != DEFAULT_ORDER and react != "recompute":
+        return (f"order={order} needs react=recompute (only the two-source resolver splits "
+                f"a detection); got react={react}")
     for key, value, gates in (("t1", t1, _T1_GATES), ("t2", t2, _T2_GATES),
                               ("pfa", pfa, _PFA_GATES)):
         if value is not None and gate not in gates:
@@ -210,7 +231,8 @@ class PolicySpec:
     :data:`radar.resolve.REACTIONS`; ``memory``: the verdict lives on the track; ``clear``:
     reliable verdicts in a row that clear it (None: :data:`DEFAULT_CLEAR`); ``trigger``: one
     of :data:`TRIGGERS`, what puts a track under memory (None: :func:`default_trigger`);
-    ``probation``: a new track starts under memory (None: :data:`DEFAULT_PROBATION`).
+    ``probation``: a new track starts under memory (None: :data:`DEFAULT_PROBATION`);
+    ``order``: one of :data:`radar.order.ORDERS`, the model order of a split.
     Defaults equal to the defaults are normalised away (``pfa=0.01`` is ``pfa=None``), so two
     specs of one chain compare equal and have one :attr:`canonical` token."""
 
@@ -224,6 +246,7 @@ class PolicySpec:
     clear: int | None = None
     trigger: str | None = None
     probation: bool | None = None
+    order: str = DEFAULT_ORDER
 
     def __post_init__(self) -> None:
         for f in ("t1_db", "t2_deg", "pfa"):  # ints are numbers too
@@ -240,7 +263,7 @@ class PolicySpec:
         if self.memory is True and self.probation is DEFAULT_PROBATION:
             object.__setattr__(self, "probation", None)
         problem = _problem(self.name, self.gate, self.t1_db, self.t2_deg, self.pfa, self.react,
-                           self.memory, self.clear, self.trigger, self.probation)
+                           self.memory, self.clear, self.trigger, self.probation, self.order)
         if problem is not None:
             raise PolicyError(f"invalid PolicySpec: {problem}")
 
@@ -258,6 +281,8 @@ class PolicySpec:
             parts.append(f"pfa={_number(self.pfa)}")
         if self.react != "recompute":
             parts.append(f"react={self.react}")
+        if self.order != DEFAULT_ORDER:
+            parts.append(f"order={self.order}")
         if self.memory:
             parts.append("memory=on")
         if self.clear is not None:
@@ -310,8 +335,8 @@ def _suggest(word: str, choices) -> str:
 def _parse_value(key: str, text: str):
     """The typed value of ``key=text``, or raise ValueError with the wording of the problem."""
     bad = ValueError(f"{key} must be {_VALUE_HELP[key]}; got {text!r}")
-    if key in ("gate", "react", "memory", "trigger", "probation"):
-        choices = {"gate": GATES, "react": REACTIONS, "memory": MEMORY,
+    if key in ("gate", "react", "order", "memory", "trigger", "probation"):
+        choices = {"gate": GATES, "react": REACTIONS, "order": ORDERS, "memory": MEMORY,
                    "trigger": TRIGGERS, "probation": PROBATION}[key]
         if text not in choices:
             raise ValueError(f"{key} must be {_VALUE_HELP[key]}; got {text!r}"
@@ -336,6 +361,7 @@ def _parse_value(key: str, text: str):
 
 
 _FIELD = {"gate": "gate", "t1": "t1_db", "t2": "t2_deg", "pfa": "pfa", "react": "react",
+          "order": "order",
           "memory": "memory", "clear": "clear", "trigger": "trigger",
           "probation": "probation"}
 
@@ -373,14 +399,12 @@ def parse_policy(token: str) -> PolicySpec:
             values[key] = _parse_value(key, value)
         except ValueError as exc:
             raise PolicyError(f"{where}: {exc}") from None
-    if head != "verify" and values:
-        raise PolicyError(f"{where}: {head} takes no keys (only verify does); got "
-                          f"{', '.join(values)}")
     kwargs = {_FIELD[k]: v for k, v in values.items()}
     problem = _problem(head, kwargs.get("gate", "patent"), kwargs.get("t1_db"),
                        kwargs.get("t2_deg"), kwargs.get("pfa"),
                        kwargs.get("react", "recompute"), kwargs.get("memory", False),
-                       kwargs.get("clear"), kwargs.get("trigger"), kwargs.get("probation"))
+                       kwargs.get("clear"), kwargs.get("trigger"), kwargs.get("probation"),
+                       kwargs.get("order", DEFAULT_ORDER))
     if problem is not None:
         raise PolicyError(f"{where}: {problem}")
     return PolicySpec(name=head, **kwargs)
@@ -425,6 +449,8 @@ def policy_table() -> dict:
             "pfa": {"choices": _VALUE_HELP["pfa"], "default": _number(GLRT_DEFAULT_PFA),
                     "applies": "verify, gate=" + "|".join(_PFA_GATES)},
             "react": {"choices": list(REACTIONS), "default": "recompute", "applies": "verify"},
+            "order": {"choices": list(ORDERS), "default": DEFAULT_ORDER,
+                      "applies": "verify (react=recompute), always"},
             "memory": {"choices": list(MEMORY), "default": "off", "applies": "verify"},
             "clear": {"choices": _VALUE_HELP["clear"], "default": str(DEFAULT_CLEAR),
                       "applies": "verify, memory=on"},
@@ -451,8 +477,9 @@ def build_angle_processor(policy: str | PolicySpec, radar: RadarConfig,
     common = dict(array=array, waveform=radar.waveform, estimator=estimator)
     if spec.name == "off":
         return AngleProcessor(**common)
+    order = VehicleModelOrder() if spec.order == "vehicle" else None
     if spec.name == "always":
-        return AngleProcessor(**common, resolver=TwoSourceResolver(array))
+        return AngleProcessor(**common, resolver=TwoSourceResolver(array), order=order)
     cfg = verifier_config or default_verifier_config()
     t1 = cfg.k_threshold_db if spec.t1_db is None else spec.t1_db
     t2 = cfg.std_threshold_deg if spec.t2_deg is None else spec.t2_deg
@@ -471,4 +498,4 @@ def build_angle_processor(policy: str | PolicySpec, radar: RadarConfig,
         verifier = AngleVerifier(array, replace(cfg, k_threshold_db=t1, std_threshold_deg=t2))
     resolver = {"recompute": TwoSourceResolver, "drop": DropResolver,
                 "inflate": InflateResolver}[spec.react](array)
-    return AngleProcessor(**common, verifier=verifier, resolver=resolver)
+    return AngleProcessor(**common, verifier=verifier, resolver=resolver, order=order)

@@ -52,6 +52,10 @@ from radar.verify import AngleVerifier
     ("verify-drop+memory=on+trigger=flag", "verify+react=drop+memory=on"),
     ("verify+react=inflate+memory=on+probation=on", "verify+react=inflate+memory=on"),
     ("verify+gate=std-only+t2=0.5+react=inflate", "verify+gate=std-only+t2=0.5+react=inflate"),
+    ("verify+order=glrt", "verify"),  # the default model order is left out
+    ("always+order=glrt", "always"),
+    ("always+order=vehicle", "always+order=vehicle"),
+    ("verify+memory=on+order=vehicle+gate=glrt", "verify+gate=glrt+order=vehicle+memory=on"),
 ])
 def test_canonical_token(token, canonical):
     spec = parse_policy(token)
@@ -97,11 +101,11 @@ BAD = [
               "verify-drop); did you mean 'verify'?"),
     ("fast", "unknown name 'fast'; expected one of off, verify, always, oracle (aliases: "
              "verify-drop)"),
-    ("off+gate=glrt", "off takes no keys (only verify does); got gate"),
-    ("always+react=drop", "always takes no keys (only verify does); got react"),
-    ("oracle+memory=on", "oracle takes no keys (only verify does); got memory"),
-    ("verify+gat=glrt", "unknown key 'gat'; the keys are gate, t1, t2, pfa, react, memory, "
-                        "clear, trigger, probation; did you mean 'gate'?"),
+    ("off+gate=glrt", "off takes no keys (only verify and always do); got gate"),
+    ("always+react=drop", "always takes only the key order; got react"),
+    ("oracle+memory=on", "oracle takes no keys (only verify and always do); got memory"),
+    ("verify+gat=glrt", "unknown key 'gat'; the keys are gate, t1, t2, pfa, react, order, "
+                        "memory, clear, trigger, probation; did you mean 'gate'?"),
     ("verify+gate=mdl", "gate must be one of patent, k-only, std-only, glrt, patent-snr; "
                         "got 'mdl'"),
     ("verify+react=inflat", "react must be one of recompute, drop, inflate; got 'inflat'; "
@@ -131,7 +135,13 @@ BAD = [
     ("verify-drop+memory=on+trigger=split", "trigger=split needs react=recompute (only the "
                                             "two-source resolver decides the model order); "
                                             "got react=drop"),
-    ("off+trigger=split", "off takes no keys (only verify does); got trigger"),
+    ("off+trigger=split", "off takes no keys (only verify and always do); got trigger"),
+    ("off+order=vehicle", "off takes no keys (only verify and always do); got order"),
+    ("always+order=vehicle+memory=on", "always takes only the key order; got memory"),
+    ("verify+order=vehicel", "order must be one of glrt, vehicle; got 'vehicel'; did you "
+                             "mean 'vehicle'?"),
+    ("verify-drop+order=vehicle", "order=vehicle needs react=recompute (only the two-source "
+                                  "resolver splits a detection); got react=drop"),
     ("verify+probation=on", "probation applies only with memory=on"),
     ("verify+trigger=flag", "trigger applies only with memory=on"),
     ("verify+memory=on+probation=yes", "probation must be one of off, on; got 'yes'"),
@@ -171,14 +181,16 @@ def test_the_policies_command_lists_names_aliases_and_keys(capsys):
                  "gate=glrt",
                  "trigger    flag | split; default split with react=recompute, flag with the "
                  "others; for verify, memory=on (split: react=recompute)",
-                 "probation  off | on; default on; for verify, memory=on"):
+                 "probation  off | on; default on; for verify, memory=on",
+                 "order      glrt | vehicle; default glrt; for verify (react=recompute), "
+                 "always"):
         assert line in out
     assert main(["policies", "verify-drop", "verify+t1=19.50"]) == 0
     assert capsys.readouterr().out == "verify+react=drop\nverify+t1=19.5\n"
     assert main(["policies", "off+gate=glrt"]) == 2
     assert capsys.readouterr().err == ("acc-harness: error: argument SPEC: policy "
-                                       "'off+gate=glrt': off takes no keys (only verify does); "
-                                       "got gate\n")
+                                       "'off+gate=glrt': off takes no keys (only verify and "
+                                       "always do); got gate\n")
 
 
 def test_verifier_option_is_sugar_for_the_gate_key():
@@ -236,3 +248,14 @@ def test_thresholds_of_the_spec_reach_the_gate():
     assert build_angle_processor("off", RADAR).verifier is None
     always = build_angle_processor("always", RADAR)
     assert always.verifier is None and type(always.resolver) is TwoSourceResolver
+    assert always.order is None and build_angle_processor("verify", RADAR).order is None
+
+
+@pytest.mark.parametrize("token", ["always+order=vehicle", "verify+order=vehicle",
+                                   "verify+gate=glrt+order=vehicle+memory=on"])
+def test_order_vehicle_puts_the_vehicle_model_order_in_the_chain(token):
+    from radar.order import VehicleModelOrder, VehicleOrderConfig
+
+    proc = build_angle_processor(token, RADAR)
+    assert type(proc.order) is VehicleModelOrder and proc.order.config == VehicleOrderConfig()
+    assert type(proc.resolver) is TwoSourceResolver
