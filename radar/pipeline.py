@@ -223,7 +223,7 @@ class AngleProcessor:
                 resolver_time += res.elapsed_s
                 angles = res.angles
                 if (self.order is not None and len(angles) == 2
-                        and not self.order.two_vehicles(angles, det.range_m)):
+                        and not self.order.two_vehicles(angles, det.range_m, snaps[i])):
                     # one vehicle: what a reliable detection hands on (radar.order)
                     angles = self._ml_hypothesis(float(ml[i]), det)
                     merged += 1

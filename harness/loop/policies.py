@@ -477,7 +477,7 @@ def build_angle_processor(policy: str | PolicySpec, radar: RadarConfig,
     common = dict(array=array, waveform=radar.waveform, estimator=estimator)
     if spec.name == "off":
         return AngleProcessor(**common)
-    order = VehicleModelOrder() if spec.order == "vehicle" else None
+    order = VehicleModelOrder(array) if spec.order == "vehicle" else None
     if spec.name == "always":
         return AngleProcessor(**common, resolver=TwoSourceResolver(array), order=order)
     cfg = verifier_config or default_verifier_config()
