@@ -10,8 +10,8 @@ about half of its cells. The resolver then places the second source wherever it 
 the mismatch: on the car's other corner, outside the car with a small share of the power, as
 a near-cancelling pair of large amplitudes around the car, or pinned on the edge of the
 field of view (the search's constraint). Handed to the tracker, such a split is a second
-object next to a lone car: false tracks and identity switches (the 30-seed acc-core study in the README: every resolver
-chain worse than ``off`` on tracking in 11 of 14 scenarios).
+object next to a lone car: false tracks and identity switches (the 30-seed acc-core study in
+the README: every resolver chain worse than ``off`` on tracking in 11 of 14 scenarios).
 
 :class:`VehicleModelOrder` adds the decision the GLRT cannot make: whether the two sources
 can be two *vehicles*. A split is kept only when both hold:
@@ -46,11 +46,14 @@ the gate calls reliable: the single-source ML angle with its CRB variance
 widening of a within-outline split (``sep^2 / 12``) no longer applies, since there is no split.
 The resolver call still counts as a call.
 
-Bias kept by a merge. A second source below the share pulls the single-source ML angle
-towards it by about the amplitude ratio ``sqrt(share / (1 - share))`` times their separation
-(0.14 at 2 %). At N = 4 (beamwidth 30 deg), noise-free, over every relative phase, at a 2 %
-power share: at most 0.33 deg at 2 deg apart, 0.80 at 5, 1.42 at 10 and 1.84 anywhere up to one
-beamwidth apart (5 %: 2.97 deg); ``tests/radar/test_order.py`` recomputes these figures.
+Bias kept by a merge. The ML angle of a merged split is pulled towards the weaker source by
+about the amplitude ratio ``sqrt(p / (1 - p))`` times their separation (``p`` the weaker's
+power share; 0.14 at 2 %). At N = 4 (beamwidth 30 deg), noise-free, over every relative
+phase, at a power share of 2 %: at most 0.33 deg at 2 deg apart, 0.80 at 5, 1.42 at 10, 1.84
+at 20 and never more than 1.85 up to one beamwidth apart (5 %: 2.92 deg at 20 deg apart);
+``tests/radar/test_order.py`` recomputes them. The rule's added share is not the power
+share: for two sources inside a beam it is smaller (two equal sources in phase 0.2 beamwidth
+apart add 3.2 % each), so these figures describe the bias, not the threshold.
 
 Measured on cells (``benchmarks/resolver_model_order.py``, development seeds; the figures and
 the choice of ``min_added_share`` are in ``docs/angles.md``, "Model order: one vehicle or

@@ -29,8 +29,10 @@ called the detections assigned to it reliable ``clear`` times in a row. Per fram
 
 What says "overlap" is the spec's ``trigger``: ``flag``, the gate flagged the detection;
 ``split``, the two-source resolver (called on a flagged or a forced detection) split it into
-two sources by its GLRT model order. Under ``split`` a detection the gate flagged but the
-resolver called one source is no evidence either way, and a forced detection the gate calls
+two sources by the chain's model order (the resolver's GLRT, and with ``order=vehicle`` the
+vehicle test of :mod:`radar.order`: a split it hands on as one vehicle is no split). Under
+``split`` a detection the gate flagged but the resolver called one source is no evidence
+either way, and a forced detection the gate calls
 reliable and the resolver one source says "clean".
 
 The tracker never learns the truth, nor the verdicts: only the perception keeps them, per

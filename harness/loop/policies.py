@@ -159,6 +159,14 @@ def _number(x: float) -> str:
     return f"{x:.12g}"
 
 
+def _no_keys(name: str, keys: list[str]) -> str:
+    """The one wording for keys a name does not take."""
+    if name == "always":
+        return f"always takes only the key order; got {', '.join(keys)}"
+    return f"{name} takes no keys (only verify takes keys; always takes order); got " \
+        + ", ".join(keys)
+
+
 def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
              trigger: str | None = None, probation: bool | None = None,
              order: str = DEFAULT_ORDER) -> str | None:
@@ -174,10 +182,9 @@ def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
                             ("trigger", trigger is not None),
                             ("probation", probation is not None)) if v]
     if name == "always" and [k for k in given if k != "order"]:
-        return (f"always takes only the key order; got "
-                f"{', '.join(k for k in given if k != 'order')}")
+        return _no_keys(name, [k for k in given if k != "order"])
     if name not in ("verify", "always") and given:
-        return f"{name} takes no keys (only verify and always do); got {', '.join(given)}"
+        return _no_keys(name, given)
     if gate not in GATES:
         return f"gate must be {_VALUE_HELP['gate']}; got {gate!r}"
     if react not in REACTIONS:
@@ -399,6 +406,11 @@ def parse_policy(token: str) -> PolicySpec:
             values[key] = _parse_value(key, value)
         except ValueError as exc:
             raise PolicyError(f"{where}: {exc}") from None
+    # the keys a name takes, by name (a key given at its default value is still a key)
+    if head not in ("verify", "always") and values:
+        raise PolicyError(f"{where}: {_no_keys(head, list(values))}")
+    if head == "always" and set(values) - {"order"}:
+        raise PolicyError(f"{where}: {_no_keys(head, [k for k in values if k != 'order'])}")
     kwargs = {_FIELD[k]: v for k, v in values.items()}
     problem = _problem(head, kwargs.get("gate", "patent"), kwargs.get("t1_db"),
                        kwargs.get("t2_deg"), kwargs.get("pfa"),

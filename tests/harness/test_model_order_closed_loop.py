@@ -9,7 +9,7 @@ from scenarios.registry import load_scenario
 def test_a_lone_lead_resolved_every_frame_stays_one_track():
     """lead-brake-v1, seed 0, 300 frames (15 s), the resolver on every detection: with the
     GLRT model order the lone lead's splits make 3 false tracks and 10 ID switches; with the
-    vehicle model order 1 and 0 (off: 0 and 1). Same seed, same result: these counts are
+    vehicle model order 0 and 1 (off: 0 and 1). Same seed, same result: these counts are
     deterministic, so the bound below is a regression guard, not a statistical claim
     (30 seeds across the library: README, "Where the evidence stands")."""
     scenario = load_scenario("lead-brake-v1")
@@ -20,4 +20,16 @@ def test_a_lone_lead_resolved_every_frame_stays_one_track():
         return m["false_tracks"] + m["id_switches"]
 
     assert tracking("always") >= 5  # the failure the order removes (13 with this seed)
-    assert tracking("always+order=vehicle") <= 2  # 1 with this seed
+    assert tracking("always+order=vehicle") <= 2  # 1 with this seed (0 + 1)
+
+
+def test_the_development_suite_keeps_clear_of_the_evaluation_seeds():
+    """The share of radar.order was chosen on examples/order/dev.toml; the README evaluates
+    on acc-core seeds 0-29, which the development suite must not touch."""
+    from pathlib import Path
+
+    from harness.sweeps.suites import load_suite
+
+    dev = load_suite(Path(__file__).resolve().parents[2] / "examples" / "order" / "dev.toml")
+    assert not set(dev.seeds) & set(range(30))
+    assert {"verify+order=vehicle+memory=on", "always+order=vehicle"} <= set(dev.policies)

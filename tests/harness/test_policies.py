@@ -96,14 +96,15 @@ def test_a_spec_built_in_python_is_validated_and_normalised():
         PolicySpec(name="verify", t1_db=float("nan"))
 
 
+NO_KEYS = "takes no keys (only verify takes keys; always takes order); got"
 BAD = [
     ("verfy", "unknown name 'verfy'; expected one of off, verify, always, oracle (aliases: "
               "verify-drop); did you mean 'verify'?"),
     ("fast", "unknown name 'fast'; expected one of off, verify, always, oracle (aliases: "
              "verify-drop)"),
-    ("off+gate=glrt", "off takes no keys (only verify and always do); got gate"),
+    ("off+gate=glrt", f"off {NO_KEYS} gate"),
     ("always+react=drop", "always takes only the key order; got react"),
-    ("oracle+memory=on", "oracle takes no keys (only verify and always do); got memory"),
+    ("oracle+memory=on", f"oracle {NO_KEYS} memory"),
     ("verify+gat=glrt", "unknown key 'gat'; the keys are gate, t1, t2, pfa, react, order, "
                         "memory, clear, trigger, probation; did you mean 'gate'?"),
     ("verify+gate=mdl", "gate must be one of patent, k-only, std-only, glrt, patent-snr; "
@@ -135,8 +136,12 @@ BAD = [
     ("verify-drop+memory=on+trigger=split", "trigger=split needs react=recompute (only the "
                                             "two-source resolver decides the model order); "
                                             "got react=drop"),
-    ("off+trigger=split", "off takes no keys (only verify and always do); got trigger"),
-    ("off+order=vehicle", "off takes no keys (only verify and always do); got order"),
+    ("off+trigger=split", f"off {NO_KEYS} trigger"),
+    ("off+react=recompute", f"off {NO_KEYS} react"),  # a key at its default value is still a key
+    ("off+gate=patent", f"off {NO_KEYS} gate"),
+    ("oracle+order=glrt", f"oracle {NO_KEYS} order"),
+    ("always+memory=off", "always takes only the key order; got memory"),
+    ("off+order=vehicle", f"off {NO_KEYS} order"),
     ("always+order=vehicle+memory=on", "always takes only the key order; got memory"),
     ("verify+order=vehicel", "order must be one of glrt, vehicle; got 'vehicel'; did you "
                              "mean 'vehicle'?"),
@@ -189,8 +194,8 @@ def test_the_policies_command_lists_names_aliases_and_keys(capsys):
     assert capsys.readouterr().out == "verify+react=drop\nverify+t1=19.5\n"
     assert main(["policies", "off+gate=glrt"]) == 2
     assert capsys.readouterr().err == ("acc-harness: error: argument SPEC: policy "
-                                       "'off+gate=glrt': off takes no keys (only verify and "
-                                       "always do); got gate\n")
+                                       "'off+gate=glrt': off takes no keys (only verify takes "
+                                       "keys; always takes order); got gate\n")
 
 
 def test_verifier_option_is_sugar_for_the_gate_key():

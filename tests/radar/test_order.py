@@ -11,9 +11,9 @@ from radar.estimate import MlAngleEstimator
 from radar.order import (
     VehicleModelOrder,
     VehicleOrderConfig,
-    cross_range_separation_m,
+    across_los_separation_m,
+    added_power_shares,
     outline_cross_extent_m,
-    weaker_share,
 )
 from radar.pipeline import AngleProcessor
 from radar.resolve import AngleHypothesis, Resolution, TwoSourceResolver
@@ -25,9 +25,21 @@ WAVEFORM = FmcwWaveform()
 RANGE_M = 40.0  # [m]
 
 
-def hyp(y_m: float, power: float, range_m: float = RANGE_M) -> AngleHypothesis:
-    """A source ``y_m`` across the boresight at ``range_m`` with fitted power ``power``."""
-    return AngleHypothesis(math.asin(y_m / range_m), 1e-6, complex(math.sqrt(power)))
+def azimuth(y_m: float, range_m: float = RANGE_M) -> float:
+    """Azimuth [rad] of a point ``y_m`` across the boresight at ``range_m``."""
+    return math.asin(y_m / range_m)
+
+
+def noise_free(points: list[tuple[float, complex]]) -> np.ndarray:
+    """Snapshot (N,) of sources (y [m] across at RANGE_M, complex amplitude), no noise."""
+    return sum(a * ARRAY.steering(azimuth(y)) for y, a in points)
+
+
+def two_vehicles(points: list[tuple[float, complex]], **config) -> bool:
+    """The rule on a noise-free snapshot, its two hypotheses at the true azimuths."""
+    hyps = tuple(AngleHypothesis(azimuth(y), 1e-6) for y, _ in points)
+    order = VehicleModelOrder(ARRAY, VehicleOrderConfig(**config))
+    return order.two_vehicles(hyps, RANGE_M, noise_free(points))
 
 
 def test_the_outline_is_the_trackers():
@@ -47,30 +59,97 @@ def test_outline_cross_extent_closed_form(bearing_deg, expected_m):
     assert got == pytest.approx(expected_m, rel=1e-12)
 
 
-def test_cross_range_separation_is_the_lateral_offset_difference():
-    a, b = math.asin(1.5 / RANGE_M), math.asin(-2.5 / RANGE_M)
-    assert cross_range_separation_m(RANGE_M, a, b) == pytest.approx(4.0, rel=1e-12)
-    assert weaker_share(hyp(0, 3.0), hyp(1, 1.0)) == pytest.approx(0.25)
-    assert weaker_share(hyp(0, 0.0), hyp(1, 0.0)) == 0.0
+def test_separation_is_the_chord_across_the_line_of_sight():
+    a, b = math.radians(10.0), math.radians(16.0)
+    chord = math.dist((RANGE_M * math.cos(a), RANGE_M * math.sin(a)),
+                      (RANGE_M * math.cos(b), RANGE_M * math.sin(b)))
+    assert across_los_separation_m(RANGE_M, a, b) == pytest.approx(chord, rel=1e-12)
+    assert across_los_separation_m(RANGE_M, b, a) == pytest.approx(chord, rel=1e-12)
 
 
-@pytest.mark.parametrize(("y1", "y2", "p2", "two"), [
-    (-2.0, 2.0, 1.0, True),  # two cars a lane apart, equal power
-    (-2.0, 2.0, 0.03, True),  # a lane apart, the weaker with 3 % of the power
-    (-2.0, 2.0, 0.01, False),  # a lane apart but the second source has 1 %: one vehicle
-    (-1.0, 1.0, 1.0, False),  # 2 m apart: the two rear corners of one car
-    (-1.2, 1.2, 1.0, True),  # 2.4 m apart, wider than the 2.2 m outline seen from behind
+def test_added_power_shares_against_the_direct_projection():
+    """The closed form against least squares with numpy: ||P_2 r||^2 from lstsq, each
+    source's added power = ||P_2 r||^2 - ||P_j r||^2; and two orthogonal steering vectors
+    (spatial frequencies 2 pi / N apart) give each source its own power share."""
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        t = rng.uniform(-0.3, 0.3, size=2)
+        r = rng.standard_normal(4) + 1j * rng.standard_normal(4)
+        a = ARRAY.steering(t).T  # (N, 2)
+        fit = a @ np.linalg.lstsq(a, r, rcond=None)[0]
+        p2 = np.vdot(fit, fit).real
+        alone = [abs(np.vdot(a[:, j], r)) ** 2 / 4 for j in (0, 1)]
+        expected = ((p2 - alone[1]) / p2, (p2 - alone[0]) / p2)
+        assert added_power_shares(ARRAY, r, *t) == pytest.approx(expected, rel=1e-9)
+    t1, t2 = 0.0, math.asin(0.5)  # omega 0 and pi/2: orthogonal at N = 4
+    r = 3.0 * ARRAY.steering(t1) + 1.0j * ARRAY.steering(t2)
+    assert added_power_shares(ARRAY, r, t1, t2) == pytest.approx((0.9, 0.1), rel=1e-12)
+    assert added_power_shares(ARRAY, r, t1, t1) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(("points", "two"), [
+    ([(-4.0, 1.0), (4.0, 0.7j)], True),  # the twin pair, a lane either side
+    ([(-2.0, 1.0), (2.0, 1.0j)], True),  # two cars a lane apart
+    ([(-2.0, 1.0), (2.0, 0.05)], False),  # a lane apart, the second adds 0.03 %: one vehicle
+    ([(-1.0, 1.0), (1.0, 1.0j)], False),  # 2 m apart: the two rear corners of one car
+    # off the boresight (mean bearing 17 deg: the outline spans 3.71 m across): 2.7 m apart
+    # is one vehicle, though wider than a car's width
+    ([(10.4, 1.0), (13.0, 1.0)], False),
+    ([(8.0, 1.0), (12.5, 1.0)], True),  # mean bearing 14.9 deg, extent 3.54 m, 4.66 m apart
 ])
-def test_the_rule(y1, y2, p2, two):
-    order = VehicleModelOrder()
-    assert order.two_vehicles((hyp(y1, 1.0), hyp(y2, p2)), RANGE_M) is two
+def test_the_rule(points, two):
+    assert two_vehicles(points) is two
+
+
+def test_the_share_threshold_decides_a_weak_second_source():
+    """Two cars a lane apart in phase: at 0.2 beamwidth the weaker adds 3.2 % of the fit."""
+    points = [(-2.0, 1.0), (2.0, 1.0)]
+    assert added_power_shares(ARRAY, noise_free(points), azimuth(-2), azimuth(2)) \
+        == pytest.approx((0.032, 0.032), abs=5e-4)
+    assert two_vehicles(points, min_added_share=0.03)
+    assert not two_vehicles(points, min_added_share=0.035)
 
 
 def test_anything_but_two_finite_hypotheses_is_not_two_vehicles():
-    order = VehicleModelOrder()
-    assert not order.two_vehicles((hyp(0, 1.0),), RANGE_M)
-    assert not order.two_vehicles((hyp(-2, 1.0), hyp(2, 1.0)), math.nan)
-    assert not order.two_vehicles((AngleHypothesis(math.nan, 1.0, 1j), hyp(2, 1.0)), RANGE_M)
+    order = VehicleModelOrder(ARRAY)
+    r = noise_free([(-2.0, 1.0), (2.0, 1.0j)])
+    two = (AngleHypothesis(azimuth(-2), 1e-6), AngleHypothesis(azimuth(2), 1e-6))
+    assert order.two_vehicles(two, RANGE_M, r)
+    assert not order.two_vehicles(two[:1], RANGE_M, r)
+    assert not order.two_vehicles(two, math.nan, r)
+    assert not order.two_vehicles((AngleHypothesis(math.nan, 1.0), two[1]), RANGE_M, r)
+
+
+@pytest.mark.parametrize(("share", "separation_deg", "pull_deg"), [
+    (0.02, 2.0, 0.33), (0.02, 5.0, 0.80), (0.02, 10.0, 1.42), (0.02, 20.0, 1.84),
+    (0.05, 20.0, 2.92),
+])
+def test_the_pull_a_weak_source_leaves_on_the_ml_angle(share, separation_deg, pull_deg):
+    """The figures of the module docstring: the largest shift of the single-source ML angle
+    away from the strong source over 180 relative phases, noise-free, N = 4."""
+    from radar.estimate import ml_angles
+
+    ratio = math.sqrt(share / (1 - share))
+    phases = np.linspace(0.0, 2 * np.pi, 180, endpoint=False)
+    snaps = ARRAY.steering(0.0)[None, :] + ratio * np.exp(1j * phases)[:, None] \
+        * ARRAY.steering(math.radians(separation_deg))[None, :]
+    pull = np.max(np.abs(np.degrees(ml_angles(snaps, spacing_wavelengths=0.5,
+                                              fov_deg=ARRAY.fov_deg))))
+    assert pull == pytest.approx(pull_deg, abs=0.02)
+
+
+def test_the_pull_at_two_percent_stays_below_1_85_deg_within_one_beamwidth():
+    from radar.estimate import ml_angles
+
+    ratio = math.sqrt(0.02 / 0.98)
+    phases = np.linspace(0.0, 2 * np.pi, 180, endpoint=False)
+    worst = 0.0
+    for sep_deg in range(1, 31):
+        snaps = ARRAY.steering(0.0)[None, :] + ratio * np.exp(1j * phases)[:, None] \
+            * ARRAY.steering(math.radians(sep_deg))[None, :]
+        worst = max(worst, float(np.max(np.abs(np.degrees(
+            ml_angles(snaps, spacing_wavelengths=0.5, fov_deg=ARRAY.fov_deg))))))
+    assert 1.8 < worst < 1.85
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -78,8 +157,8 @@ def test_anything_but_two_finite_hypotheses_is_not_two_vehicles():
      "the 'max_width_m' parameter of VehicleOrderConfig must be a finite float > 0.0; got 0.0"),
     ({"max_length_m": math.inf},
      "the 'max_length_m' parameter of VehicleOrderConfig must be a finite float > 0.0; got inf"),
-    ({"min_weaker_share": 0.5},
-     "the 'min_weaker_share' parameter of VehicleOrderConfig must be a finite float in "
+    ({"min_added_share": 0.5},
+     "the 'min_added_share' parameter of VehicleOrderConfig must be a finite float in "
      "[0.0, 0.5); got 0.5"),
 ])
 def test_config_errors_are_one_line(kwargs, message):
@@ -88,9 +167,12 @@ def test_config_errors_are_one_line(kwargs, message):
     assert str(info.value) == message
 
 
-def test_model_order_takes_only_its_config():
+def test_model_order_takes_only_an_array_and_its_config():
+    with pytest.raises(ConfigError, match="'array' parameter of VehicleModelOrder must be a "
+                                          "UniformLinearArray; got 4"):
+        VehicleModelOrder(4)
     with pytest.raises(ConfigError, match="must be a VehicleOrderConfig; got 3"):
-        VehicleModelOrder(3)
+        VehicleModelOrder(ARRAY, 3)
 
 
 # --- in the angle chain ------------------------------------------------------------------
@@ -98,7 +180,7 @@ def test_model_order_takes_only_its_config():
 
 def snapshot_of(points: list[tuple[float, complex]], rng: np.random.Generator) -> np.ndarray:
     """Sum of sources (y [m] across at RANGE_M, complex amplitude) plus unit complex noise."""
-    r = sum(a * ARRAY.steering(math.asin(y / RANGE_M)) for y, a in points)
+    r = noise_free(points)
     noise = (rng.standard_normal(ARRAY.n_antennas)
              + 1j * rng.standard_normal(ARRAY.n_antennas)) / math.sqrt(2)
     return r + noise
@@ -128,7 +210,7 @@ def test_a_lone_car_split_by_the_glrt_is_handed_on_as_one_vehicle():
     face = [(-0.9, 60 + 20j), (-0.3, -35 + 40j), (0.4, 50 - 10j), (0.9, 30 + 45j)]
     frame = frame_of([snapshot_of(face, rng) for _ in range(200)])
     glrt = chain(None).process(frame)
-    vehicle = chain(VehicleModelOrder()).process(frame)
+    vehicle = chain(VehicleModelOrder(ARRAY)).process(frame)
     plain = AngleProcessor(array=ARRAY, waveform=WAVEFORM,
                            estimator=MlAngleEstimator(ARRAY)).process(frame)
     split = [len(r.angles) == 2 for r in glrt.reports]
@@ -149,7 +231,7 @@ def test_two_cars_in_the_lanes_either_side_stay_split():
     rng = np.random.default_rng(4)
     pair = [(-4.0, 80 + 0j), (4.0, 0 + 70j)]
     frame = frame_of([snapshot_of(pair, rng) for _ in range(20)])
-    out = chain(VehicleModelOrder()).process(frame)
+    out = chain(VehicleModelOrder(ARRAY)).process(frame)
     assert out.splits_merged == 0
     assert all(len(r.angles) == 2 for r in out.reports)
     for r in out.reports:
@@ -166,9 +248,9 @@ def test_order_leaves_single_source_results_alone_and_needs_a_resolver():
     rng = np.random.default_rng(5)
     frame = frame_of([snapshot_of([(0.0, 50)], rng)])
     proc = AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
-                          resolver=OneSourceResolver(), order=VehicleModelOrder())
+                          resolver=OneSourceResolver(), order=VehicleModelOrder(ARRAY))
     out = proc.process(frame)
     assert out.splits_merged == 0 and out.reports[0].angles[0].variance_rad2 == 1e-4
     with pytest.raises(ValueError, match="a model order"):
         AngleProcessor(array=ARRAY, waveform=WAVEFORM, estimator=MlAngleEstimator(ARRAY),
-                       order=VehicleModelOrder())
+                       order=VehicleModelOrder(ARRAY))
