@@ -120,35 +120,31 @@ def test_anything_but_two_finite_hypotheses_is_not_two_vehicles():
     assert not order.two_vehicles((AngleHypothesis(math.nan, 1.0), two[1]), RANGE_M, r)
 
 
-@pytest.mark.parametrize(("share", "separation_deg", "pull_deg"), [
-    (0.02, 2.0, 0.33), (0.02, 5.0, 0.80), (0.02, 10.0, 1.42), (0.02, 20.0, 1.84),
-    (0.05, 20.0, 2.92),
-])
-def test_the_pull_a_weak_source_leaves_on_the_ml_angle(share, separation_deg, pull_deg):
-    """The figures of the module docstring: the largest shift of the single-source ML angle
-    away from the strong source over 180 relative phases, noise-free, N = 4."""
+def largest_pull_deg(share: float, separation_deg: float) -> float:
+    """The largest shift [deg] of the single-source ML angle away from a strong source at
+    broadside by a second source ``separation_deg`` away with ``share`` of the power, over
+    180 relative phases, noise-free, N = 4."""
     from radar.estimate import ml_angles
 
     ratio = math.sqrt(share / (1 - share))
     phases = np.linspace(0.0, 2 * np.pi, 180, endpoint=False)
     snaps = ARRAY.steering(0.0)[None, :] + ratio * np.exp(1j * phases)[:, None] \
         * ARRAY.steering(math.radians(separation_deg))[None, :]
-    pull = np.max(np.abs(np.degrees(ml_angles(snaps, spacing_wavelengths=0.5,
-                                              fov_deg=ARRAY.fov_deg))))
-    assert pull == pytest.approx(pull_deg, abs=0.02)
+    return float(np.max(np.abs(np.degrees(ml_angles(snaps, spacing_wavelengths=0.5,
+                                                    fov_deg=ARRAY.fov_deg)))))
+
+
+@pytest.mark.parametrize(("share", "separation_deg", "pull_deg"), [
+    (0.02, 2.0, 0.33), (0.02, 5.0, 0.80), (0.02, 10.0, 1.42), (0.02, 20.0, 1.84),
+    (0.05, 20.0, 2.92),
+])
+def test_the_pull_a_weak_source_leaves_on_the_ml_angle(share, separation_deg, pull_deg):
+    """The figures of radar.order's docstring."""
+    assert largest_pull_deg(share, separation_deg) == pytest.approx(pull_deg, abs=0.02)
 
 
 def test_the_pull_at_two_percent_stays_below_1_85_deg_within_one_beamwidth():
-    from radar.estimate import ml_angles
-
-    ratio = math.sqrt(0.02 / 0.98)
-    phases = np.linspace(0.0, 2 * np.pi, 180, endpoint=False)
-    worst = 0.0
-    for sep_deg in range(1, 31):
-        snaps = ARRAY.steering(0.0)[None, :] + ratio * np.exp(1j * phases)[:, None] \
-            * ARRAY.steering(math.radians(sep_deg))[None, :]
-        worst = max(worst, float(np.max(np.abs(np.degrees(
-            ml_angles(snaps, spacing_wavelengths=0.5, fov_deg=ARRAY.fov_deg))))))
+    worst = max(largest_pull_deg(0.02, sep) for sep in range(1, 31))
     assert 1.8 < worst < 1.85
 
 
