@@ -42,8 +42,8 @@ key         meaning                                          default
             (memory=on)
 ``trigger`` what puts a track under memory (memory=on):      split with react=recompute,
             flag (a detection the gate flagged), split (a    flag with the others
-            detection the resolver's GLRT model order split  (:func:`default_trigger`)
-            into two sources; needs react=recompute)
+            detection handed on as two angles by the chain's (:func:`default_trigger`)
+            model order, ``order``; needs react=recompute)
 ``probation`` on: a new track starts under memory          on
             (memory=on)                                      (:data:`DEFAULT_PROBATION`)
 ==========  ===============================================  ==========================
@@ -103,9 +103,10 @@ KEYS = ("gate", "t1", "t2", "pfa", "react", "order", "memory", "clear", "trigger
 # The model order of a split (radar.order): "glrt" is the resolver's own decision.
 DEFAULT_ORDER = "glrt"
 # What puts a track under memory (harness.loop.perception.VerdictMemory): "flag", a detection
-# the gate flagged; "split", a detection the two-source resolver split into two sources (GLRT
-# model order, radar.resolve), so that a single car the gate falsely flags, which the resolver
-# usually calls one source, does not hold its track under memory.
+# the gate flagged; "split", a detection the chain hands on as two sources (the resolver's GLRT
+# model order, radar.resolve, and with order=vehicle the vehicle test, radar.order), so that a
+# single car the gate falsely flags, which the chain usually calls one source, does not hold
+# its track under memory.
 TRIGGERS = ("flag", "split")
 # Whether a new track starts under memory (as if its birth detection were flagged): a track born
 # on a merged cell the gate missed would otherwise take merged ML angles, whose spread with the
