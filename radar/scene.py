@@ -271,6 +271,7 @@ __all__ = [
     "occluder_counts",
     "per_sample_snr",
     "cell_snr",
+    "apparent_rcs_dbsm",
     "reference_snr_db",
     "build_scene",
     "scatterer_rcs_m2",
@@ -807,6 +808,17 @@ def cell_snr(range_m: np.ndarray | float, rcs_dbsm: np.ndarray | float,
     win = processing_windows(config.window, wf.samples_per_chirp, wf.chirps_per_frame)
     gain = wf.samples_per_chirp * wf.chirps_per_frame * win.processing_gain
     return per_sample_snr(range_m, rcs_dbsm, config.link, wf) * gain
+
+
+def apparent_rcs_dbsm(range_m: np.ndarray | float, snr_db: np.ndarray | float,
+                      config: RadarConfig) -> np.ndarray:
+    """The RCS [dBsm] that a detection's estimated per-channel cell SNR [dB] at ``range_m``
+    [m] implies through :func:`cell_snr` (the radar equation inverted), shape of the broadcast
+    inputs. *Apparent*: a scatterer off a bin centre loses the straddle loss of the windows
+    (up to about 1.4 dB per dimension for Hann), and the estimate carries the SNR
+    estimate's noise; what a radar's own target list reports as RCS."""
+    one_m2 = cell_snr(range_m, 0.0, config)
+    return np.asarray(snr_db, dtype=float) - 10.0 * np.log10(one_m2)
 
 
 def reference_snr_db(config: RadarConfig | None = None, *, rcs_dbsm: float = 10.0,

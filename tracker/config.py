@@ -26,6 +26,9 @@ __all__ = [
     "DEFAULT_GATE_PROBABILITY",
     "DEFAULT_INIT_TANGENTIAL_VELOCITY_STD_MPS",
     "DEFAULT_MAX_POSITION_STD_M",
+    "DEFAULT_STATIONARY_CLUTTER_MAX_RCS_DBSM",
+    "DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS",
+    "MERGED_ANGLE_SPEED_FRACTION",
     "TrackerConfig",
 ]
 
@@ -88,6 +91,30 @@ DEFAULT_CLUSTER_GATE_SIGMAS = 3.0
 # radar model's single-car detections by benchmarks/gate_on_extended.py (docs/tracker.md).
 DEFAULT_CLUSTER_EXTENT_ALONG_STD_M = DEFAULT_CLUSTER_MAX_LENGTH_M / 12**0.5  # m (1.59)
 DEFAULT_CLUSTER_EXTENT_ACROSS_STD_M = DEFAULT_CLUSTER_MAX_WIDTH_M / 12**0.5  # m (0.64)
+# Stationary road-side clutter (guardrail posts): a measurement whose range rate is a
+# stationary point's and whose apparent RCS (Measurement.rcs_dbsm) is below this never
+# reaches association or births; stopped vehicles are far stronger. A radar tells its
+# stationary detections by comparing the range rate with -u cos(az) (the relation behind
+# Doppler ego-motion estimation, Kellner et al., "Instantaneous ego-motion estimation using
+# Doppler radar", IEEE ITSC 2013). Measured on the development seeds 100-103 (truth labels
+# of every detection, policy off; out/s4/stat_rcs.py in the session's notes, summarised in
+# docs/tracker.md "Stationary clutter"): W-beam posts of the wall-multipath-v1 rail have a
+# median apparent RCS of -6.7 dBsm; with rails on both sides (realism level extended+rails)
+# several posts share a cell at long range (median -0.1 dBsm beyond 100 m); stopped cars
+# median 7-9 dBsm. At +1 dBsm 99.4-99.99 % of clutter detections are kept out and 5-10 %
+# of a stopped car's detections (its weakest scattering centres; the strong ones keep its
+# track). None: no clutter rule (every measurement is tracked).
+DEFAULT_STATIONARY_CLUTTER_MAX_RCS_DBSM = 1.0  # dBsm
+# Range-rate tolerance of "stationary": the rail's detections lie within 0.46 m/s (99.9 %)
+# of -u cos(az) on one rail, and the tolerance MERGED_ANGLE_SPEED_FRACTION u covers the
+# merged cells of two rails at highway speed.
+DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS = 0.5  # m/s
+# 1 - cos(19.5 deg), rounded up: the largest range-rate error, as a fraction of the ego speed,
+# of a stationary return whose cell merges the rails at +-theta into one ML angle near 0 deg
+# (-u cos(theta) read at the wrong azimuth) inside the +-19 deg field of view. The lead
+# selector's "moved" rule uses the same bound for the over-ground speed such a track shows.
+MERGED_ANGLE_SPEED_FRACTION = 0.06
+
 # At birth one measurement gives the radial velocity only; the tangential (cross-range)
 # relative velocity gets a zero-mean prior with this standard deviation.
 DEFAULT_INIT_TANGENTIAL_VELOCITY_STD_MPS = 10.0  # m/s
@@ -133,6 +160,14 @@ class TrackerConfig:
             every measurement the association sees when partitioning is on, >= 0.
         cluster_extent_across_std_m: the same across the line of sight [m], added to the
             azimuth variance as (std / range)^2, >= 0.
+        stationary_clutter_max_rcs_dbsm: apparent RCS [dBsm] in [-60, 60] below which a
+            measurement with an azimuth, an RCS and a stationary point's range rate is
+            road-side clutter, kept out of the step (counted in
+            ``TrackerLoad.stationary_clutter``); ``None``: no such rule. Measurements without
+            ``rcs_dbsm`` are never clutter.
+        stationary_range_rate_tol_mps: range-rate tolerance [m/s] of "a stationary point's",
+            >= 0; the tolerance used is the larger of this and
+            ``MERGED_ANGLE_SPEED_FRACTION`` times the ego speed.
     """
 
     accel_psd_m2ps3: float = DEFAULT_ACCEL_PSD_M2PS3
@@ -151,6 +186,8 @@ class TrackerConfig:
     cluster_gate_sigmas: float = DEFAULT_CLUSTER_GATE_SIGMAS
     cluster_extent_along_std_m: float = DEFAULT_CLUSTER_EXTENT_ALONG_STD_M
     cluster_extent_across_std_m: float = DEFAULT_CLUSTER_EXTENT_ACROSS_STD_M
+    stationary_clutter_max_rcs_dbsm: float | None = DEFAULT_STATIONARY_CLUTTER_MAX_RCS_DBSM
+    stationary_range_rate_tol_mps: float = DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -206,3 +243,17 @@ class TrackerConfig:
                 field_name,
                 check_float(name, field_name, getattr(self, field_name), low=0, low_open=False),
             )
+        rcs_max = self.stationary_clutter_max_rcs_dbsm
+        if rcs_max is not None:
+            try:
+                rcs_max = check_float(name, "stationary_clutter_max_rcs_dbsm", rcs_max,
+                                      low=-60.0, high=60.0, low_open=False, high_open=False)
+            except ValueError:  # the same template, naming the None that is allowed too
+                raise config_error(name, "stationary_clutter_max_rcs_dbsm",
+                                   "a float in [-60, 60] or None", rcs_max) from None
+            fset("stationary_clutter_max_rcs_dbsm", rcs_max)
+        fset(
+            "stationary_range_rate_tol_mps",
+            check_float(name, "stationary_range_rate_tol_mps",
+                        self.stationary_range_rate_tol_mps, low=0, low_open=False),
+        )

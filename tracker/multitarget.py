@@ -62,7 +62,7 @@ from tracker.association import (
     MeasurementBatch,
     MeasurementGroup,
 )
-from tracker.config import TrackerConfig
+from tracker.config import MERGED_ANGLE_SPEED_FRACTION, TrackerConfig
 from tracker.filters import BatchedEkf
 from tracker.models import wrap_angle
 from tracker.partition import duplicate_tracks, fits_outline, partition_measurements
@@ -257,8 +257,8 @@ class MultiTargetTracker:
             raise TypeError(f"'ego_motion' must be an EgoMotion; got {type(ego_motion).__name__}")
         if self._empty_fast_path and self._tracks.n == 0 and len(measurements) == 0:
             return self._empty_step(time_s, t_start)
-        frame, caller_index = self._build_batch(measurements, time_s)
         speed = ego_motion.speed_mps
+        frame, caller_index, n_clutter = self._build_batch(measurements, time_s, speed)
         start = self._tracks  # the association indexes the tracks alive at the start
         t_part = time.perf_counter()
         if self._config.cluster_extended:  # 1b. one measurement per vehicle cluster
@@ -294,7 +294,8 @@ class MultiTargetTracker:
             (int(tid), int(caller_index[pos]) if members is None else int(members[pos][0]))
             for tid, pos in zip(births.table.ids, births.positions, strict=True)
         )
-        load = self._account_load(frame, batch, start.n, assoc, tracks, managed, births)
+        load = self._account_load(frame, batch, start.n, assoc, tracks, managed, births,
+                                  n_clutter)
         self._frame_index += 1
         t4 = time.perf_counter()
         timing = StepTiming(
@@ -329,7 +330,7 @@ class MultiTargetTracker:
         time_s = self._check_time(time_s)
         if not isinstance(ego_motion, EgoMotion):
             raise TypeError(f"'ego_motion' must be an EgoMotion; got {type(ego_motion).__name__}")
-        batch, caller_index = self._build_batch(measurements, time_s)
+        batch, caller_index, _ = self._build_batch(measurements, time_s, ego_motion.speed_mps)
         if self._tracks.n == 0:
             return ()
         x, p = self._predict(time_s, ego_motion)
@@ -694,10 +695,12 @@ class MultiTargetTracker:
         tracks: _TrackTable,
         managed: _Managed,
         births: _Births,
+        n_clutter: int,
     ) -> TrackerLoad:
         """The step's deterministic load counters (:class:`~tracker.types.TrackerLoad`).
-        ``frame``: the frame's measurements; ``batch``: what the association saw (the
-        clusters when partitioning, else ``frame`` itself)."""
+        ``frame``: the frame's measurements (stationary clutter removed); ``batch``: what the
+        association saw (the clusters when partitioning, else ``frame`` itself);
+        ``n_clutter``: the measurements kept out as stationary clutter."""
         n_coasting = int(np.count_nonzero(tracks.status == _COASTING))
         n_tentative = int(np.count_nonzero(tracks.status == _TENTATIVE))
         return TrackerLoad(
@@ -723,6 +726,7 @@ class MultiTargetTracker:
             merged_measurements=frame.n - batch.n,
             births_suppressed_outline=births.suppressed,
             births_suppressed_gate=births.suppressed_gate,
+            stationary_clutter=n_clutter,
         )
 
     # ------------------------------------------------------------------------ helpers
@@ -750,13 +754,16 @@ class MultiTargetTracker:
         return t
 
     def _build_batch(
-        self, measurements: Sequence[Measurement], time_s: float
-    ) -> tuple[MeasurementBatch, NDArray[np.intp]]:
-        """Validate the frame's measurements and split them, in canonical order, by kind.
+        self, measurements: Sequence[Measurement], time_s: float, speed_mps: float | None
+    ) -> tuple[MeasurementBatch, NDArray[np.intp], int]:
+        """Validate the frame's measurements, keep out the stationary clutter
+        (:meth:`_stationary_clutter`; not when ``speed_mps`` is None) and split the rest, in
+        canonical order, by kind.
 
-        Returns the batch and, for each batch position, the index in the caller's sequence.
-        The checks are vectorised; when one fails, the first failing measurement (in the
-        caller's order) is checked again field by field to name the field in the message.
+        Returns the batch, for each batch position the index in the caller's sequence, and
+        how many measurements were kept out as clutter. The checks are vectorised; when one
+        fails, the first failing measurement (in the caller's order) is checked again field
+        by field to name the field in the message.
         """
         ms = list(measurements)
         n = len(ms)
@@ -764,10 +771,11 @@ class MultiTargetTracker:
             if not isinstance(m, Measurement):
                 raise TypeError(f"measurement {i}: expected a Measurement; got {type(m).__name__}")
         has_angle = np.fromiter((m.azimuth_rad is not None for m in ms), dtype=bool, count=n)
-        scal = np.empty((n, 4))  # range, azimuth (0 when absent), range rate, time
+        scal = np.empty((n, 5))  # range, azimuth (0 when absent), range rate, time, RCS (0)
         for i, m in enumerate(ms):
-            az = m.azimuth_rad
-            scal[i] = (m.range_m, 0.0 if az is None else az, m.range_rate_mps, m.time_s)
+            az, rcs = m.azimuth_rad, m.rcs_dbsm
+            scal[i] = (m.range_m, 0.0 if az is None else az, m.range_rate_mps, m.time_s,
+                       0.0 if rcs is None else rcs)
         idx3 = np.flatnonzero(has_angle)
         idx2 = np.flatnonzero(~has_angle)
         cov3 = np.stack([ms[i].covariance for i in idx3]) if idx3.size else np.zeros((0, 3, 3))
@@ -793,6 +801,12 @@ class MultiTargetTracker:
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
             self._raise_for(i, ms[i], time_s)
+        if speed_mps is not None:
+            clutter = self._stationary_clutter(ms, has_angle, scal, speed_mps)
+            if np.any(clutter):
+                kept = np.flatnonzero(~clutter)
+                batch, order, _ = self._build_batch([ms[i] for i in kept], time_s, None)
+                return batch, kept[order], int(np.count_nonzero(clutter))
 
         # Canonical order: with azimuth first, then by range, azimuth, range rate and the
         # covariance entries; np.lexsort takes its primary key last.
@@ -828,12 +842,36 @@ class MultiTargetTracker:
             ),
             n=n,
         )
-        return batch, order.astype(np.intp)
+        return batch, order.astype(np.intp), 0
+
+    def _stationary_clutter(
+        self, ms: Sequence[Measurement], has_angle: NDArray[np.bool_], scal: FloatArray,
+        speed_mps: float,
+    ) -> NDArray[np.bool_]:
+        """Which measurements are stationary road-side clutter, shape (n,): with an azimuth
+        and an RCS, a range rate within the tolerance of a stationary point's, and an RCS
+        below ``stationary_clutter_max_rcs_dbsm`` (all False when that is None).
+
+        A stationary point at azimuth az has range rate -u cos(az) (the measurement model
+        of :mod:`tracker.models` with v = 0, ego speed u). Tolerance: max(
+        ``stationary_range_rate_tol_mps``, :data:`~tracker.config.MERGED_ANGLE_SPEED_FRACTION`
+        u), the second for a cell where returns of the two rails abreast merge into one ML
+        angle near 0 deg and their -u cos(theta) is read at the wrong azimuth."""
+        cfg = self._config
+        threshold = cfg.stationary_clutter_max_rcs_dbsm
+        n = len(ms)
+        if threshold is None:
+            return np.zeros(n, dtype=bool)
+        has_rcs = np.fromiter((m.rcs_dbsm is not None for m in ms), dtype=bool, count=n)
+        tolerance = max(cfg.stationary_range_rate_tol_mps,
+                        MERGED_ANGLE_SPEED_FRACTION * abs(speed_mps))
+        residual = scal[:, 2] + speed_mps * np.cos(scal[:, 1])
+        return has_angle & has_rcs & (np.abs(residual) <= tolerance) & (scal[:, 4] < threshold)
 
     @staticmethod
     def _raise_for(i: int, m: Measurement, time_s: float) -> None:
         """Raise the ValueError that names the first bad field of measurement ``i``."""
-        for name in ("range_m", "azimuth_rad", "range_rate_mps", "time_s"):
+        for name in ("range_m", "azimuth_rad", "range_rate_mps", "time_s", "rcs_dbsm"):
             v = getattr(m, name)
             if v is not None and not _finite(v):
                 raise ValueError(f"measurement {i}: {name!r} must be finite; got {v!r}")

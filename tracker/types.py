@@ -136,6 +136,10 @@ class Measurement(_ArrayValue):
             one cluster. Ids need only be unique within a frame; ``None`` marks a
             measurement that shares its detection with no other. Ignored when clustering is
             off.
+        rcs_dbsm: optional apparent radar cross-section [dBsm] of the detection (its SNR
+            through the radar's link budget), or ``None`` (default: not reported). With an
+            azimuth it lets the tracker tell weak stationary road-side returns from vehicles
+            (``TrackerConfig.stationary_clutter_max_rcs_dbsm``); without one it is not used.
 
     Construction checks only the structure (the covariance shape matches the presence of the
     angle). Values (finite, range > 0, covariance positive definite) are checked by
@@ -149,6 +153,7 @@ class Measurement(_ArrayValue):
     covariance: FloatArray
     time_s: float
     detection_id: int | None = None
+    rcs_dbsm: float | None = None
 
     def __post_init__(self) -> None:
         shape = (2, 2) if self.azimuth_rad is None else (3, 3)
@@ -185,6 +190,11 @@ class Measurement(_ArrayValue):
                     f"Measurement: 'detection_id' must be an int >= 0 or None; got {did!r}"
                 )
             object.__setattr__(self, "detection_id", int(did))
+        rcs = self.rcs_dbsm
+        if rcs is not None:
+            if isinstance(rcs, bool) or not isinstance(rcs, (int, float, np.floating, np.integer)):
+                raise TypeError(f"Measurement: 'rcs_dbsm' must be a float or None; got {rcs!r}")
+            object.__setattr__(self, "rcs_dbsm", float(rcs))
 
     @property
     def has_angle(self) -> bool:
@@ -203,6 +213,7 @@ class Measurement(_ArrayValue):
         range_rate_std_mps: float,
         time_s: float,
         detection_id: int | None = None,
+        rcs_dbsm: float | None = None,
     ) -> Measurement:
         """Build a measurement with a diagonal covariance from standard deviations.
 
@@ -224,6 +235,7 @@ class Measurement(_ArrayValue):
             covariance=cov,
             time_s=time_s,
             detection_id=detection_id,
+            rcs_dbsm=rcs_dbsm,
         )
 
 
@@ -300,7 +312,8 @@ class TrackerLoad:
 
     Attributes:
         frame_index: 0 for the first step of a run.
-        n_measurements: measurements in the frame.
+        n_measurements: measurements in the frame that the step worked on (those kept out
+            as ``stationary_clutter`` excluded).
         n_measurements_no_angle: of which without azimuth (range and range rate only).
         n_tentative: tentative tracks after the step.
         n_confirmed: confirmed tracks (incl. coasting) after the step.
@@ -332,6 +345,9 @@ class TrackerLoad:
             lie inside the gate of a confirmed track that took a measurement in this frame
             (and not counted under ``births_suppressed_outline``; 0 when partitioning is
             off).
+        stationary_clutter: measurements kept out of the step as stationary road-side clutter
+            (``TrackerConfig.stationary_clutter_max_rcs_dbsm``); not counted in
+            ``n_measurements``, which is what the step worked on.
     """
 
     frame_index: int
@@ -356,6 +372,7 @@ class TrackerLoad:
     deaths_duplicate: int = 0
     births_suppressed_outline: int = 0
     births_suppressed_gate: int = 0
+    stationary_clutter: int = 0
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

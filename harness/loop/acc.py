@@ -63,6 +63,7 @@ from typing import Protocol
 import numpy as np
 
 from radar.errors import check_choice, check_int, check_real
+from tracker.config import MERGED_ANGLE_SPEED_FRACTION  # the same bound, for a track
 
 __all__ = [
     "LeadCandidate",
@@ -85,9 +86,6 @@ ACCEL_LIMIT_HIGH_MPS2 = 2.0  # [m/s^2]
 JERK_LIMIT_LOW_MPS3 = 5.0  # [m/s^3]
 JERK_LIMIT_HIGH_MPS3 = 2.5  # [m/s^3]
 STATIONARY_LEADS = ("all", "moved")  # LeadSelectorConfig.stationary_leads
-# 1 - cos(19.5 deg), rounded up: the largest over-ground speed, as a fraction of the ego's, that
-# a track on the merged angle of two stationary returns abreast can show (module docstring)
-MERGED_ANGLE_SPEED_FRACTION = 0.06
 INHERIT_WINDOW_S = 1.0  # [s] a re-born track inherits "moved" from a track gone this recently
 INHERIT_ALONG_M = 4.0  # [m] ... born this close to where it would be, along the heading
 INHERIT_ACROSS_M = 2.0  # [m] ... and across it (about a lane's half width)

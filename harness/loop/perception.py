@@ -71,6 +71,7 @@ from harness.loop.records import (
 )
 from radar.config import RadarConfig
 from radar.pipeline import AngleProcessor, ProcessedFrame, measurement_sigmas
+from radar.scene import apparent_rcs_dbsm
 from radar.sensor import RadarSensor
 from radar.types import Guardrail, ObjectState, RadarFrame, RadarMotion
 from scenarios.schema import Scenario
@@ -80,8 +81,8 @@ from tracker.types import EgoMotion, Measurement, Track
 
 __all__ = ["Perception", "Percept", "StageTimes", "FrameTruth", "RadarPerception",
            "OraclePerception", "build_perception", "split_run_seed", "run_radar_config",
-           "to_measurements", "truth_reference_point", "radar_objects", "VerdictMemory",
-           "memory_evidence",
+           "to_measurements", "detection_rcs_dbsm", "truth_reference_point", "radar_objects",
+           "VerdictMemory", "memory_evidence",
            "LEAD_RELEVANT_RANGE_M", "TRACK_TO_TRUTH_GATE_M"]
 
 
@@ -220,24 +221,38 @@ class Perception(Protocol):
                  detail: bool = False) -> Percept: ...
 
 
-def to_measurements(processed: ProcessedFrame, time_s: float) -> list[Measurement]:
+def to_measurements(processed: ProcessedFrame, time_s: float,
+                    rcs_dbsm: Sequence[float] | None = None) -> list[Measurement]:
     """Tracker measurements from the angle chain: one per angle hypothesis (a split detection
     gives two that compete in association), or one without azimuth when the angle was
     dropped. Standard deviations: range and range rate from the SNR, azimuth from the
     hypothesis (CRB, two-source CRB, or the inflated variance). The hypotheses of one
     detection share its ``detection_id``, so that the tracker's extended-object partitioning
-    never merges the two cars of a split cell back into one."""
+    never merges the two cars of a split cell back into one. ``rcs_dbsm``: the apparent RCS
+    [dBsm] of every detection of the frame, by detection index (:func:`detection_rcs_dbsm`),
+    or None (not reported)."""
     out = []
     for rep in processed.reports:
         hyps = rep.angles if rep.angles else (None,)
+        rcs = None if rcs_dbsm is None else float(rcs_dbsm[rep.detection_index])
         for h in hyps:
             out.append(Measurement.with_std(
                 range_m=rep.range_m, range_rate_mps=rep.range_rate_mps,
                 azimuth_rad=None if h is None else h.azimuth_rad,
                 azimuth_std_rad=None if h is None else math.sqrt(h.variance_rad2),
                 range_std_m=rep.range_sigma_m, range_rate_std_mps=rep.range_rate_sigma_mps,
-                time_s=time_s, detection_id=rep.detection_index))
+                time_s=time_s, detection_id=rep.detection_index, rcs_dbsm=rcs))
     return out
+
+
+def detection_rcs_dbsm(frame: RadarFrame, radar: RadarConfig) -> np.ndarray:
+    """The apparent RCS [dBsm] of each of ``frame.detections``, shape (D,): its SNR through
+    the radar's link budget (:func:`radar.scene.apparent_rcs_dbsm`), as a radar's target list
+    reports it; the tracker tells weak stationary road-side returns by it."""
+    if not frame.detections:
+        return np.zeros(0)
+    return apparent_rcs_dbsm(np.array([d.range_m for d in frame.detections]),
+                             np.array([d.snr_db for d in frame.detections]), radar)
 
 
 def _angle_errors(processed: ProcessedFrame, frame: RadarFrame) -> tuple[float, int]:
@@ -427,7 +442,7 @@ class RadarPerception:
         forced = self._forced(frame, t, ego)
         t_memory = time.perf_counter() - t1  # the memory's preview, counted with the verifier
         processed = self.processor.process(frame, force_resolve=forced)
-        meas = to_measurements(processed, t)
+        meas = to_measurements(processed, t, detection_rcs_dbsm(frame, self.radar))
         t2 = time.perf_counter()
         step = self.tracker.step(meas, t, ego)
         self._remember(processed, meas, step)

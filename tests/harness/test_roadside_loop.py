@@ -11,6 +11,7 @@ from harness.loop.overrides import load_checked_scenario
 from harness.loop.perception import radar_roadside
 from scenarios.registry import library_dir
 from scenarios.world import World
+from tracker import TrackerConfig
 
 RAILS = """
 [road.guardrail.left]
@@ -59,3 +60,22 @@ def test_rails_add_clutter_and_a_reflective_wall_adds_ghosts_counted_in_the_metr
         round(m["ghost_detections_per_frame"] * len(rails.frames))
     assert any(rails.ghost_points) and any(rails.clutter_points)
     assert m["ghost_tracks"] <= m["false_tracks"] and m["clutter_tracks"] <= m["false_tracks"]
+
+
+@pytest.mark.parametrize("threshold,most_clutter_tracked", [
+    (TrackerConfig().stationary_clutter_max_rcs_dbsm, False),  # the default rule
+    (None, True),  # no rule: the tracker tracks the posts
+])
+def test_the_rails_posts_stay_out_of_the_tracks(tmp_path, threshold, most_clutter_tracked):
+    """Physical outcome: with the stationary-clutter rule (apparent RCS from the radar's link
+    budget, handed with every measurement) the posts of two W-beam rails make no clutter
+    tracks in 200 frames; without it they make many."""
+    spec = RunSpec(policy="off", seed=0, max_frames=200,
+                   tracker=TrackerConfig(stationary_clutter_max_rcs_dbsm=threshold))
+    m = episode_metrics(run_episode(load_checked_scenario(
+        _file(tmp_path, "railed-v1", RAILS.format(loss=15.0))), spec))
+    assert m["clutter_detections_per_frame"] > 1.0
+    if most_clutter_tracked:
+        assert m["clutter_tracks"] >= 5
+    else:
+        assert m["clutter_tracks"] <= 1

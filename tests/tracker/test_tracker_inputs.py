@@ -38,6 +38,7 @@ def _m(**changes) -> Measurement:
          "measurement 1: 'range_rate_mps' must be finite; got -inf"),
         ({"time_s": math.nan}, "measurement 1: 'time_s' must be finite; got nan"),
         ({"time_s": 0.5}, "measurement 1: 'time_s' must equal the frame time 0.0; got 0.5"),
+        ({"rcs_dbsm": math.nan}, "measurement 1: 'rcs_dbsm' must be finite; got nan"),
         ({"covariance": np.diag([0.04, math.nan, 0.01])},
          "measurement 1: 'covariance' must be finite; got nan at [1, 1]"),
         ({"covariance": np.array([[0.04, 0.0, 0.0], [0.0, 4e-4, 0.0], [0.001, 0.0, 0.01]])},
@@ -166,6 +167,15 @@ def test_bad_frame_arguments(call, exc, message):
         ("ego_yaw_rate_std_radps", -0.1,
          "the 'ego_yaw_rate_std_radps' parameter of TrackerConfig must be a float >= 0; "
          "got -0.1"),
+        ("stationary_clutter_max_rcs_dbsm", 61.0,
+         "the 'stationary_clutter_max_rcs_dbsm' parameter of TrackerConfig must be a float in "
+         "[-60, 60] or None; got 61.0"),
+        ("stationary_clutter_max_rcs_dbsm", "1",
+         "the 'stationary_clutter_max_rcs_dbsm' parameter of TrackerConfig must be a float in "
+         "[-60, 60] or None; got '1'"),
+        ("stationary_range_rate_tol_mps", -0.5,
+         "the 'stationary_range_rate_tol_mps' parameter of TrackerConfig must be a float >= 0; "
+         "got -0.5"),
     ],
 )
 def test_tracker_config_errors(field, value, message):
