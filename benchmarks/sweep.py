@@ -1,11 +1,17 @@
 """Sweep scaling: throughput with 1 and 2 local workers, and peak memory of a run and a sweep.
 
-    .venv/bin/python benchmarks/sweep.py [--executor process|dask] [--frames 100] [--seeds 4]
+    .venv/bin/python benchmarks/sweep.py [--executor process|dask] [--frames 0] [--seeds 4]
     .venv/bin/python benchmarks/sweep.py --vehicles [--frames 100]
 
 Throughput: the same sweep (twin-adjacent-v1 and cut-in-v1 x seeds x off, verify) run with 1
 and then 2 local workers in this run, pool or cluster start-up included; the figure is the
-same-run ratio runs/s (2 workers) / runs/s (1 worker). Peak memory: the maximum resident set
+same-run ratio runs/s (2 workers) / runs/s (1 worker). The runs are full length by default
+(``--frames 0``: the scenarios' own durations, as every bench, study and regress sweep runs
+them); a short ``--frames`` measures mostly the fixed start-up of each worker process
+(imports, of which highway-env's own import of matplotlib.pyplot is about 0.7 s, and loading
+the compiled kernels from numba's cache), which a second worker cannot share. From the two
+wall times, with S the fixed start-up and r the time of one run on one worker (T1 = S + n r,
+T2 = S + n r / 2), the script also prints the implied S. Peak memory: the maximum resident set
 size (``resource.getrusage``, ru_maxrss) of a fresh process doing one full-length run
 (cut-in-v1, verify, 30 s), and of a fresh process sweeping with the process pool (the largest
 of the parent and any worker, i.e. per process, not the sum); the Python-level peak of one
@@ -43,7 +49,7 @@ import json, resource, sys
 from pathlib import Path
 from harness.sweeps.bench import make_jobs, run_sweep
 from harness.sweeps.store import ResultStore
-frames, seeds, out = int(sys.argv[1]), int(sys.argv[2]), Path(sys.argv[3])
+frames, seeds, out = int(sys.argv[1]) or None, int(sys.argv[2]), Path(sys.argv[3])
 jobs = make_jobs([("twin-adjacent-v1",) * 2, ("cut-in-v1",) * 2], range(seeds),
                  ["off", "verify"], max_frames=frames)
 run_sweep(jobs, ResultStore(out), executor="process", workers=2)
@@ -54,7 +60,8 @@ print(json.dumps({"runs": len(jobs),
 """
 
 
-def throughput(executor: str, workers: int, frames: int, seeds: int) -> tuple[int, float]:
+def throughput(executor: str, workers: int, frames: int | None,
+               seeds: int) -> tuple[int, float]:
     from harness.sweeps.bench import make_jobs, run_sweep
     from harness.sweeps.store import ResultStore
 
@@ -95,7 +102,9 @@ def vehicles(frames: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--executor", choices=("process", "dask"), default="process")
-    ap.add_argument("--frames", type=int, default=100, help="frames per run (0.05 s each)")
+    ap.add_argument("--frames", type=int, default=None,
+                    help="frames per run (0.05 s each); default: the scenarios' own length "
+                         "(0 also means that)")
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--vehicles", action="store_true",
                     help="per-frame cost at 10, 25, 50, 100 cars instead")
@@ -105,22 +114,29 @@ def main() -> None:
         return
     import os
 
-    print(f"CPUs: {os.cpu_count()}; executor {args.executor}; {args.frames} frames per run; "
+    frames = args.frames or None  # 0 or absent: full length
+    length = "full-length runs" if frames is None else f"{frames} frames per run"
+    print(f"CPUs: {os.cpu_count()}; executor {args.executor}; {length}; "
           f"load average {os.getloadavg()[0]:.1f} (a load above the CPU count leaves the "
           "second worker no core of its own)")
-    rates = {}
+    rates, walls = {}, {}
     for workers in (1, 2):
-        n, wall = throughput(args.executor, workers, args.frames, args.seeds)
-        rates[workers] = n / wall
-        print(f"  {workers} worker(s): {n} runs in {wall:.1f} s = {rates[workers]:.2f} runs/s")
+        n, walls[workers] = throughput(args.executor, workers, frames, args.seeds)
+        rates[workers] = n / walls[workers]
+        print(f"  {workers} worker(s): {n} runs in {walls[workers]:.1f} s = "
+              f"{rates[workers]:.2f} runs/s")
     print(f"throughput ratio 2 workers / 1 worker (same run): {rates[2] / rates[1]:.2f}; "
           f"load average now {os.getloadavg()[0]:.1f}")
+    # T1 = S + n r and T2 = S + n r / 2 (docstring), so S = 2 T2 - T1
+    startup = 2 * walls[2] - walls[1]
+    print(f"implied fixed start-up S = {startup:.1f} s ({startup / walls[1]:.0%} of the "
+          "1-worker wall time; the ratio's gap to 2.00 is that share)")
     one = json.loads(subprocess.run([sys.executable, "-c", ONE_RUN], capture_output=True,
                                     text=True, check=True).stdout)
     print(f"one run (cut-in-v1, verify, {one['frames']} frames): peak RSS "
           f"{one['maxrss_mb']:.0f} MB, tracemalloc peak {one['tracemalloc_peak_mb']:.1f} MB")
     with tempfile.TemporaryDirectory() as tmp:
-        sw = json.loads(subprocess.run([sys.executable, "-c", SWEEP, str(args.frames),
+        sw = json.loads(subprocess.run([sys.executable, "-c", SWEEP, str(frames or 0),
                                         str(args.seeds), tmp], capture_output=True,
                                        text=True, check=True).stdout)
     print(f"sweep of {sw['runs']} runs on 2 process workers: parent peak RSS "
