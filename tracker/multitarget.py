@@ -2,9 +2,11 @@
 
 One call of :meth:`MultiTargetTracker.step` per radar frame, one private helper per step:
 
-1. validate the frame (time, ego motion, every measurement's values) and sort the
-   measurements into a canonical order, so that the result does not depend on the order
-   in which the radar listed its detections (``_check_time``, ``_build_batch``).
+1. validate the frame (time, ego motion, every measurement's values), keep out the
+   stationary road-side clutter (a stationary point's range rate and an apparent RCS below
+   ``stationary_clutter_max_rcs_dbsm``: ``_stationary_clutter``) and sort the rest into a
+   canonical order, so that the result does not depend on the order in which the radar
+   listed its detections (``_check_time``, ``_build_batch``).
    With ``cluster_extended``, the measurements with azimuth are then partitioned into
    vehicle clusters, one measurement each (``_partition``, :mod:`tracker.partition`), and
    every measurement the association sees gets the extent noise
