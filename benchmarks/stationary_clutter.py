@@ -40,6 +40,7 @@ CELL_CASES = (("wall-multipath-v1", "scenario"), ("stationary-obstacle-v1", "sce
 LOOP_CASES = (*CELL_CASES[:3], ("stop-and-go-v1", "scenario"), *CELL_CASES[3:4],
               *CELL_CASES[5:])
 STOPPED_MPS = 0.5  # [m/s] over-ground speed below which an object counts as stopped
+RANGE_BANDS_M = ((0.0, 30.0), (30.0, 60.0), (60.0, 100.0), (100.0, 250.0))  # [m]
 LOOP_METRICS = ("collisions", "false_tracks", "clutter_tracks", "ghost_tracks", "id_switches",
                 "phantom_brake_events", "missed_lead_s")
 SOURCES = {"object": 0, "ghost": 1, "clutter": 2}  # anything else: 3 (noise)
@@ -47,7 +48,9 @@ SOURCES = {"object": 0, "ghost": 1, "clutter": 2}  # anything else: 3 (noise)
 
 def _cells_of(case: tuple[str, str, int]) -> list[tuple]:
     """(apparent RCS [dBsm], |range-rate residual| [m/s], ego speed [m/s], source, object
-    over-ground speed [m/s] or NaN) of every detection of one run."""
+    over-ground speed [m/s] or NaN, range [m]) of every detection of one run. The residual
+    is taken against the radar's full velocity (vx, vy) over ground; the tracker uses the ego
+    speed alone (-u cos az), which differs by vy sin(az), at most about 0.3 m/s here."""
     name, level, seed = case
     from harness.executors import single_blas_thread
 
@@ -55,7 +58,6 @@ def _cells_of(case: tuple[str, str, int]) -> list[tuple]:
     import harness.loop.perception as perception_module
     from harness.loop import RunSpec, run_episode
     from harness.loop.realism import apply_realism
-    from radar.scene import apparent_rcs_dbsm
     from scenarios.registry import load_scenario
 
     rows: list[tuple] = []
@@ -73,16 +75,16 @@ def _cells_of(case: tuple[str, str, int]) -> list[tuple]:
         frame, motion = last["frame"], last["motion"]
         vx, vy = (motion.vx_mps, motion.vy_mps) if motion else (0.0, 0.0)
         speed = {o.object_id: math.hypot(o.vx_mps + vx, o.vy_mps + vy) for o in last["objects"]}
-        for rep in processed.reports:  # the ML azimuth the tracker gets, as in the tracker
+        for rep in processed.reports:  # at the ML azimuth the tracker gets
             az = rep.ml_azimuth_rad
             if not math.isfinite(az):
                 continue
             det, truth = frame.detections[rep.detection_index], frame.truths[rep.detection_index]
             residual = det.range_rate_mps + vx * math.cos(az) + vy * math.sin(az)
-            rcs = float(apparent_rcs_dbsm(det.range_m, det.snr_db, last["config"]))
+            rcs = float(rcs_dbsm[rep.detection_index])  # what the tracker is handed
             obj = speed.get(truth.object_ids[0], math.nan) if truth.object_ids else math.nan
             rows.append((rcs, abs(residual), math.hypot(vx, vy), SOURCES.get(truth.source, 3),
-                         obj))
+                         obj, det.range_m))
         return to_measurements(processed, time_s, rcs_dbsm)
 
     perception_module.RadarSensor.observe = recording_observe
@@ -100,6 +102,8 @@ def _cells_of(case: tuple[str, str, int]) -> list[tuple]:
 def cells(seeds: range, workers: int, json_path: str | None) -> None:
     import numpy as np
 
+    from tracker.config import DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS, MERGED_ANGLE_SPEED_FRACTION
+
     jobs = [(n, lvl, s) for n, lvl in CELL_CASES for s in seeds]
     with ProcessPoolExecutor(workers) as ex:
         per_run = list(ex.map(_cells_of, jobs))
@@ -107,8 +111,9 @@ def cells(seeds: range, workers: int, json_path: str | None) -> None:
     for rail_level in ("scenario", "extended+rails"):
         rows = np.array([r for job, rs in zip(jobs, per_run, strict=True) if job[1] == rail_level
                          for r in rs], dtype=float)
-        rcs, res, speed, src, obj = rows.T
-        stationary = res <= np.maximum(0.5, 0.06 * speed)
+        rcs, res, speed, src, obj, rng = rows.T
+        stationary = res <= np.maximum(DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS,
+                                       MERGED_ANGLE_SPEED_FRACTION * speed)
         clutter, stopped = src == 2, (src == 0) & (obj < STOPPED_MPS)
         moving = (src == 0) & (obj >= STOPPED_MPS)
         q = [5, 50, 95]
@@ -120,6 +125,18 @@ def cells(seeds: range, workers: int, json_path: str | None) -> None:
         if stopped.any():
             print(f"  apparent RCS [dBsm] q5/50/95: stopped cars "
                   f"{np.percentile(rcs[stopped], q).round(1).tolist()}")
+        if clutter.any():
+            tail = [99, 99.9, 100]
+            relative = res[clutter] / np.maximum(speed[clutter], 1e-3)
+            print(f"  clutter |range-rate residual| [m/s] q99/99.9/max: "
+                  f"{np.percentile(res[clutter], tail).round(2).tolist()}; as a fraction of "
+                  f"the ego speed: {np.percentile(relative, tail).round(3).tolist()}")
+        for lo, hi in RANGE_BANDS_M:
+            band = (rng >= lo) & (rng < hi)
+            parts = [f"{name} n {int((band & m).sum())} median "
+                     f"{np.median(rcs[band & m]):.1f}" for name, m in
+                     (("clutter", clutter), ("stopped", stopped)) if (band & m).any()]
+            print(f"  {lo:.0f}-{hi:.0f} m: apparent RCS [dBsm] " + "; ".join(parts))
         level_out = {}
         for t in (-2.0, -1.0, 0.0, 1.0, 2.0):
             kept_out = stationary & (rcs < t)

@@ -104,13 +104,13 @@ def main() -> None:
     ap.add_argument("--executor", choices=("process", "dask"), default="process")
     ap.add_argument("--frames", type=int, default=None,
                     help="frames per run (0.05 s each); default: the scenarios' own length "
-                         "(0 also means that)")
+                         "(0 also means that), 100 with --vehicles")
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--vehicles", action="store_true",
                     help="per-frame cost at 10, 25, 50, 100 cars instead")
     args = ap.parse_args()
     if args.vehicles:
-        vehicles(args.frames)
+        vehicles(args.frames or 100)  # 100 frames of dense traffic per car count by default
         return
     import os
 
@@ -129,8 +129,9 @@ def main() -> None:
           f"load average now {os.getloadavg()[0]:.1f}")
     # T1 = S + n r and T2 = S + n r / 2 (docstring), so S = 2 T2 - T1
     startup = 2 * walls[2] - walls[1]
-    print(f"implied fixed start-up S = {startup:.1f} s ({startup / walls[1]:.0%} of the "
-          "1-worker wall time; the ratio's gap to 2.00 is that share)")
+    share = startup / walls[1]  # s = S / T1, and then the ratio T1 / T2 is 2 / (1 + s)
+    print(f"implied fixed start-up S = {startup:.1f} s ({share:.0%} of the 1-worker wall "
+          f"time; with it the ratio can reach at most 2 / (1 + s) = {2 / (1 + share):.2f})")
     one = json.loads(subprocess.run([sys.executable, "-c", ONE_RUN], capture_output=True,
                                     text=True, check=True).stdout)
     print(f"one run (cut-in-v1, verify, {one['frames']} frames): peak RSS "

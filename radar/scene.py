@@ -815,8 +815,9 @@ def apparent_rcs_dbsm(range_m: np.ndarray | float, snr_db: np.ndarray | float,
     """The RCS [dBsm] that a detection's estimated per-channel cell SNR [dB] at ``range_m``
     [m] implies through :func:`cell_snr` (the radar equation inverted), shape of the broadcast
     inputs. *Apparent*: a scatterer off a bin centre loses the straddle loss of the windows
-    (up to about 1.4 dB per dimension for Hann), and the estimate carries the SNR
-    estimate's noise; what a radar's own target list reports as RCS."""
+    (up to about 1.4 dB per dimension for Hann), one off boresight the antenna pattern's
+    two-way loss (up to about 0.9 dB at the field of view's edge), and the estimate carries
+    the SNR estimate's noise; what a radar's own target list reports as RCS."""
     one_m2 = cell_snr(range_m, 0.0, config)
     return np.asarray(snr_db, dtype=float) - 10.0 * np.log10(one_m2)
 

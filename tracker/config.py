@@ -96,18 +96,18 @@ DEFAULT_CLUSTER_EXTENT_ACROSS_STD_M = DEFAULT_CLUSTER_MAX_WIDTH_M / 12**0.5  # m
 # reaches association or births; stopped vehicles are far stronger. A radar tells its
 # stationary detections by comparing the range rate with -u cos(az) (the relation behind
 # Doppler ego-motion estimation, Kellner et al., "Instantaneous ego-motion estimation using
-# Doppler radar", IEEE ITSC 2013). Measured on the development seeds 100-103 (truth labels
-# of every detection, policy off; out/s4/stat_rcs.py in the session's notes, summarised in
-# docs/tracker.md "Stationary clutter"): W-beam posts of the wall-multipath-v1 rail have a
-# median apparent RCS of -6.7 dBsm; with rails on both sides (realism level extended+rails)
-# several posts share a cell at long range (median -0.1 dBsm beyond 100 m); stopped cars
-# median 7-9 dBsm. At +1 dBsm 99.4-99.99 % of clutter detections are kept out and 5-10 %
-# of a stopped car's detections (its weakest scattering centres; the strong ones keep its
-# track). None: no clutter rule (every measurement is tracked).
+# Doppler radar", IEEE ITSC 2013). Chosen on cell statistics of the development seeds 100-103
+# (`.venv/bin/python benchmarks/stationary_clutter.py cells`; docs/tracker.md "Stationary
+# road-side clutter"): apparent RCS median -6.6 dBsm for the posts of one W-beam rail, -5.0
+# dBsm with rails on both sides (several posts share a cell at long range), 8.0-8.4 dBsm for
+# stopped cars; at +1 dBsm 99.99 % (one rail) and 99.6 % (two rails) of the clutter
+# detections are kept out, and 10 % of a stopped car's detections (its weakest scattering
+# centres; the strong ones keep its track). It rests on the default post RCS (-10 dBsm).
+# None: no clutter rule (every measurement is tracked).
 DEFAULT_STATIONARY_CLUTTER_MAX_RCS_DBSM = 1.0  # dBsm
-# Range-rate tolerance of "stationary": the rail's detections lie within 0.46 m/s (99.9 %)
-# of -u cos(az) on one rail, and the tolerance MERGED_ANGLE_SPEED_FRACTION u covers the
-# merged cells of two rails at highway speed.
+# Range-rate tolerance of "stationary" at low speed; at speed the tolerance
+# MERGED_ANGLE_SPEED_FRACTION u takes over, which covers the merged cells of two rails (the
+# cells statistics print the clutter's residual quantiles).
 DEFAULT_STATIONARY_RANGE_RATE_TOL_MPS = 0.5  # m/s
 # 1 - cos(19.5 deg), rounded up: the largest range-rate error, as a fraction of the ego speed,
 # of a stationary return whose cell merges the rails at +-theta into one ML angle near 0 deg

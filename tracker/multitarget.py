@@ -326,9 +326,9 @@ class MultiTargetTracker:
     ) -> tuple[tuple[int, int], ...]:
         """The ``(track_id, measurement_index)`` pairs :meth:`step` would assign if it were
         given ``measurements`` at ``time_s``: steps 1-3 (validation, prediction, gating and
-        GNN assignment, confirmed tracks first; no partitioning), nothing updated, started or
-        stored. Sorted by track id; empty before the first frame. Same checks and errors as
-        :meth:`step`."""
+        GNN assignment, confirmed tracks first; no partitioning; the stationary clutter kept
+        out as in :meth:`step`), nothing updated, started or stored. Sorted by track id;
+        empty before the first frame. Same checks and errors as :meth:`step`."""
         time_s = self._check_time(time_s)
         if not isinstance(ego_motion, EgoMotion):
             raise TypeError(f"'ego_motion' must be an EgoMotion; got {type(ego_motion).__name__}")
@@ -852,13 +852,18 @@ class MultiTargetTracker:
     ) -> NDArray[np.bool_]:
         """Which measurements are stationary road-side clutter, shape (n,): with an azimuth
         and an RCS, a range rate within the tolerance of a stationary point's, and an RCS
-        below ``stationary_clutter_max_rcs_dbsm`` (all False when that is None).
+        below ``stationary_clutter_max_rcs_dbsm`` (all False when that is None). ``scal``:
+        shape (n, 5), columns range [m], azimuth [rad] (0 without one), range rate [m/s],
+        time [s], RCS [dBsm] (0 without one).
 
         A stationary point at azimuth az has range rate -u cos(az) (the measurement model
         of :mod:`tracker.models` with v = 0, ego speed u). Tolerance: max(
         ``stationary_range_rate_tol_mps``, :data:`~tracker.config.MERGED_ANGLE_SPEED_FRACTION`
         u), the second for a cell where returns of the two rails abreast merge into one ML
-        angle near 0 deg and their -u cos(theta) is read at the wrong azimuth."""
+        angle near 0 deg and their -u cos(theta) is read at the wrong azimuth. The radar's
+        lateral velocity (lever arm in a turn) is neglected, as in the measurement model; it
+        adds vy sin(az), well under the tolerance inside the field of view. A weak target
+        crossing the line of sight (no radial motion over ground) also looks stationary."""
         cfg = self._config
         threshold = cfg.stationary_clutter_max_rcs_dbsm
         n = len(ms)

@@ -139,7 +139,8 @@ class Measurement(_ArrayValue):
         rcs_dbsm: optional apparent radar cross-section [dBsm] of the detection (its SNR
             through the radar's link budget), or ``None`` (default: not reported). With an
             azimuth it lets the tracker tell weak stationary road-side returns from vehicles
-            (``TrackerConfig.stationary_clutter_max_rcs_dbsm``); without one it is not used.
+            (``TrackerConfig.stationary_clutter_max_rcs_dbsm``); without one it is not used
+            (but still checked to be finite).
 
     Construction checks only the structure (the covariance shape matches the presence of the
     angle). Values (finite, range > 0, covariance positive definite) are checked by

@@ -9,8 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from radar.config import RadarConfig
-from radar.scene import apparent_rcs_dbsm, cell_snr
 from tracker import EgoMotion, Measurement, MultiTargetTracker, TrackerConfig
 from tracker.config import DEFAULT_STATIONARY_CLUTTER_MAX_RCS_DBSM, MERGED_ANGLE_SPEED_FRACTION
 
@@ -110,6 +108,22 @@ def test_stationary_tolerance_is_the_merged_angle_bound_at_speed(error_fraction,
     assert res.load.stationary_clutter == int(is_clutter)
 
 
+@pytest.mark.parametrize("speed_mps", [EGO_SPEED_MPS, -EGO_SPEED_MPS])
+def test_the_tolerance_and_the_threshold_are_inclusive_and_exclusive(speed_mps):
+    """At the tolerance exactly the return is stationary (|residual| <= tolerance); at the
+    threshold exactly it is not weak (RCS < threshold). Reversing: the tolerance uses |u|."""
+    config = TrackerConfig()
+    tolerance = MERGED_ANGLE_SPEED_FRACTION * abs(speed_mps)
+    rr = -speed_mps + tolerance  # azimuth 0: the residual rr + u cos 0 is the tolerance
+    assert rr + speed_mps == tolerance  # exactly, in floating point
+    frame = [Measurement(range_m=40.0, azimuth_rad=0.0, range_rate_mps=rr, covariance=COV,
+                         time_s=0.0, rcs_dbsm=rcs)
+             for rcs in (config.stationary_clutter_max_rcs_dbsm - 1e-9,
+                         config.stationary_clutter_max_rcs_dbsm)]
+    res = MultiTargetTracker(config).step(frame, 0.0, EgoMotion(speed_mps=speed_mps))
+    assert res.load.stationary_clutter == 1
+
+
 def test_at_a_standstill_the_fixed_tolerance_applies():
     config = TrackerConfig()
     m = [Measurement(range_m=20.0, azimuth_rad=0.0, range_rate_mps=rr, covariance=COV,
@@ -132,18 +146,44 @@ def test_measurements_without_rcs_or_azimuth_are_never_clutter():
 
 def test_indices_refer_to_the_callers_list_when_clutter_is_removed():
     """Births and assignments name the caller's measurement index, not the index among the
-    measurements left after the clutter: a car placed after the posts in the list."""
+    measurements left after the clutter: two cars listed far one first, between posts (the
+    canonical order sorts them by range, so a mapping that forgets it is caught)."""
     frames = []
     for i in range(5):
         t = i * DT_S
-        car = Measurement(range_m=30.0 + 2.0 * t, azimuth_rad=-0.05, range_rate_mps=2.0,
-                          covariance=COV, time_s=t, rcs_dbsm=STRONG_DBSM)
-        frames.append([*_post_line(t, WEAK_DBSM), car])
+        near, far = (Measurement(range_m=r + 2.0 * t, azimuth_rad=az, range_rate_mps=2.0,
+                                 covariance=COV, time_s=t, rcs_dbsm=STRONG_DBSM)
+                     for r, az in ((30.0, -0.05), (50.0, 0.08)))
+        posts = _post_line(t, WEAK_DBSM)
+        frames.append([posts[0], far, *posts[1:3], near, *posts[3:]])
     _, results = _run(frames, TrackerConfig())
-    n_posts = len(frames[0]) - 1
-    assert [m for _, m in results[0].births] == [n_posts]
-    for r, f in zip(results[1:], frames[1:], strict=True):
-        assert [m for _, m in r.assignments] == [len(f) - 1]
+    far_index, near_index = 1, 4
+    born = dict(results[0].births)  # track id -> caller index
+    assert sorted(born.values()) == [far_index, near_index]
+    near_id = next(tid for tid, m in born.items() if m == near_index)
+    far_id = next(tid for tid, m in born.items() if m == far_index)
+    for r in results[1:]:
+        assert sorted(r.assignments) == sorted([(near_id, near_index), (far_id, far_index)])
+    tracks = {tk.id: tk for tk in results[-1].tracks}
+    assert tracks[near_id].state[0] < 35.0 < tracks[far_id].state[0]
+
+
+def test_preview_assignments_leave_the_clutter_out_too():
+    """The verdict memory asks preview_assignments which track a detection would join: a weak
+    stationary return next to a stopped car's track is not previewed to it."""
+    trk = MultiTargetTracker()
+    for i in range(4):  # a stopped car 40 m ahead, confirmed
+        t = i * DT_S
+        trk.step([Measurement(range_m=40.0 - EGO_SPEED_MPS * t, azimuth_rad=0.0,
+                              range_rate_mps=-EGO_SPEED_MPS, covariance=COV, time_s=t,
+                              rcs_dbsm=STRONG_DBSM)], t, EgoMotion(speed_mps=EGO_SPEED_MPS))
+    t = 4 * DT_S
+    x = 40.0 - EGO_SPEED_MPS * t
+    frame = [Measurement(range_m=x, azimuth_rad=0.0, range_rate_mps=-EGO_SPEED_MPS,
+                         covariance=COV, time_s=t, rcs_dbsm=rcs)
+             for rcs in (WEAK_DBSM, STRONG_DBSM)]
+    preview = trk.preview_assignments(frame, t, EgoMotion(speed_mps=EGO_SPEED_MPS))
+    assert [m for _, m in preview] == [1]
 
 
 def test_without_clutter_the_rule_changes_nothing():
@@ -162,14 +202,3 @@ def test_without_clutter_the_rule_changes_nothing():
         for ta, tb in zip(a.tracks, b.tracks, strict=True):
             assert np.array_equal(ta.state, tb.state) and np.array_equal(ta.covariance,
                                                                          tb.covariance)
-
-
-@pytest.mark.parametrize("range_m", [5.0, 40.0, 150.0])
-@pytest.mark.parametrize("rcs_dbsm", [-10.0, 1.0, 12.5])
-def test_apparent_rcs_inverts_the_cell_snr(range_m, rcs_dbsm):
-    """Closed form against the direct computation: the SNR that cell_snr predicts for a
-    scatterer of RCS sigma gives back sigma."""
-    config = RadarConfig()
-    snr_db = 10.0 * math.log10(float(cell_snr(range_m, rcs_dbsm, config)))
-    assert float(apparent_rcs_dbsm(range_m, snr_db, config)) == pytest.approx(rcs_dbsm,
-                                                                             abs=1e-9)

@@ -217,3 +217,19 @@ def test_metrics_input_errors():
     with pytest.raises(ValueError, match=re.escape("'truth_frames' and 'estimate_frames' must "
                                                    "have the same length; got 2 and 1")):
         evaluate_tracks([{}, {}], [{}])
+
+
+def test_a_bad_measurement_behind_clutter_is_named_by_the_callers_index():
+    """Validation comes before the stationary-clutter rule: a bad measurement listed after
+    weak stationary returns is named by its index in the caller's list, and a bad covariance
+    on a would-be clutter return is not silently dropped."""
+    ego = EgoMotion(speed_mps=20.0)
+    post = {**GOOD, "azimuth_rad": 0.0, "range_rate_mps": -20.0, "rcs_dbsm": -10.0}
+    with pytest.raises(ValueError, match=r"^measurement 2: 'range_rate_mps' must be finite; "
+                                         r"got nan$"):
+        MultiTargetTracker().step([Measurement(**post), Measurement(**post),
+                                   _m(range_rate_mps=math.nan)], 0.0, ego)
+    with pytest.raises(ValueError, match=r"^measurement 1: 'covariance' must be positive "
+                                         r"definite"):
+        MultiTargetTracker().step([Measurement(**post), Measurement(
+            **{**post, "covariance": np.diag([0.04, -4e-4, 0.01])})], 0.0, ego)
