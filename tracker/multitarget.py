@@ -296,8 +296,7 @@ class MultiTargetTracker:
             (int(tid), int(caller_index[pos]) if members is None else int(members[pos][0]))
             for tid, pos in zip(births.table.ids, births.positions, strict=True)
         )
-        load = self._account_load(frame, batch, start.n, assoc, tracks, managed, births,
-                                  n_clutter)
+        load = self._account_load(frame, batch, start.n, assoc, tracks, managed, births, n_clutter)
         self._frame_index += 1
         t4 = time.perf_counter()
         timing = StepTiming(
@@ -782,27 +781,7 @@ class MultiTargetTracker:
         idx2 = np.flatnonzero(~has_angle)
         cov3 = np.stack([ms[i].covariance for i in idx3]) if idx3.size else np.zeros((0, 3, 3))
         cov2 = np.stack([ms[i].covariance for i in idx2]) if idx2.size else np.zeros((0, 2, 2))
-        bad = ~np.all(np.isfinite(scal), axis=1)
-        with np.errstate(invalid="ignore"):
-            bad |= ~(scal[:, 0] > 0.0)
-            bad |= np.abs(scal[:, 3] - time_s) > FRAME_TIME_TOLERANCE_S
-        for cov, idx in ((cov3, idx3), (cov2, idx2)):
-            if not idx.size:
-                continue
-            with np.errstate(invalid="ignore"):
-                ok = np.all(np.isfinite(cov), axis=(1, 2))
-                scale = np.max(np.abs(cov), axis=(1, 2))
-                asym = np.max(np.abs(cov - cov.transpose(0, 2, 1)), axis=(1, 2))
-                ok &= ~(asym > _SYMMETRY_RTOL * scale)
-                # Sylvester's criterion: all leading principal minors > 0
-                ok &= cov[:, 0, 0] > 0.0
-                ok &= cov[:, 0, 0] * cov[:, 1, 1] - cov[:, 0, 1] * cov[:, 1, 0] > 0.0
-                if cov.shape[1] == 3:
-                    ok &= np.linalg.det(np.where(np.isfinite(cov), cov, 0.0)) > 0.0
-            bad[idx[~ok]] = True
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            self._raise_for(i, ms[i], time_s)
+        self._check_values(ms, scal, ((cov3, idx3), (cov2, idx2)), time_s)
         if speed_mps is not None:
             clutter = self._stationary_clutter(ms, has_angle, scal, speed_mps)
             if np.any(clutter):
@@ -845,6 +824,38 @@ class MultiTargetTracker:
             n=n,
         )
         return batch, order.astype(np.intp), 0
+
+    @classmethod
+    def _check_values(
+        cls, ms: Sequence[Measurement], scal: FloatArray,
+        covariances: tuple[tuple[FloatArray, NDArray[np.intp]], ...], time_s: float,
+    ) -> None:
+        """Raise for the first measurement (caller's order) with a non-finite value, a range
+        <= 0, another frame time or a covariance that is not symmetric positive definite.
+        ``scal``: (n, 5) as in :meth:`_build_batch`; ``covariances``: each kind's stack with
+        the caller's indices of its rows. Vectorised; the message comes from
+        :meth:`_raise_for`, which checks the one measurement field by field."""
+        bad = ~np.all(np.isfinite(scal), axis=1)
+        with np.errstate(invalid="ignore"):
+            bad |= ~(scal[:, 0] > 0.0)
+            bad |= np.abs(scal[:, 3] - time_s) > FRAME_TIME_TOLERANCE_S
+        for cov, idx in covariances:
+            if not idx.size:
+                continue
+            with np.errstate(invalid="ignore"):
+                ok = np.all(np.isfinite(cov), axis=(1, 2))
+                scale = np.max(np.abs(cov), axis=(1, 2))
+                asym = np.max(np.abs(cov - cov.transpose(0, 2, 1)), axis=(1, 2))
+                ok &= ~(asym > _SYMMETRY_RTOL * scale)
+                # Sylvester's criterion: all leading principal minors > 0
+                ok &= cov[:, 0, 0] > 0.0
+                ok &= cov[:, 0, 0] * cov[:, 1, 1] - cov[:, 0, 1] * cov[:, 1, 0] > 0.0
+                if cov.shape[1] == 3:
+                    ok &= np.linalg.det(np.where(np.isfinite(cov), cov, 0.0)) > 0.0
+            bad[idx[~ok]] = True
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            cls._raise_for(i, ms[i], time_s)
 
     def _stationary_clutter(
         self, ms: Sequence[Measurement], has_angle: NDArray[np.bool_], scal: FloatArray,
