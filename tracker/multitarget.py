@@ -755,9 +755,11 @@ class MultiTargetTracker:
         return t
 
     def _build_batch(
-        self, measurements: Sequence[Measurement], time_s: float, speed_mps: float | None
+        self, measurements: Sequence[Measurement], time_s: float, speed_mps: float | None,
+        *, checked: bool = False,
     ) -> tuple[MeasurementBatch, NDArray[np.intp], int]:
-        """Validate the frame's measurements, keep out the stationary clutter
+        """Validate the frame's measurements (not when ``checked``: the clutter branch hands
+        on measurements it has validated), keep out the stationary clutter
         (:meth:`_stationary_clutter`; not when ``speed_mps`` is None) and split the rest, in
         canonical order, by kind.
 
@@ -768,9 +770,11 @@ class MultiTargetTracker:
         """
         ms = list(measurements)
         n = len(ms)
-        for i, m in enumerate(ms):
-            if not isinstance(m, Measurement):
-                raise TypeError(f"measurement {i}: expected a Measurement; got {type(m).__name__}")
+        bad_type = [] if checked else [i for i, m in enumerate(ms)
+                                       if not isinstance(m, Measurement)]
+        if bad_type:
+            i = bad_type[0]
+            raise TypeError(f"measurement {i}: expected a Measurement; got {type(ms[i]).__name__}")
         has_angle = np.fromiter((m.azimuth_rad is not None for m in ms), dtype=bool, count=n)
         scal = np.empty((n, 5))  # range, azimuth (0 when absent), range rate, time, RCS (0)
         for i, m in enumerate(ms):
@@ -781,12 +785,14 @@ class MultiTargetTracker:
         idx2 = np.flatnonzero(~has_angle)
         cov3 = np.stack([ms[i].covariance for i in idx3]) if idx3.size else np.zeros((0, 3, 3))
         cov2 = np.stack([ms[i].covariance for i in idx2]) if idx2.size else np.zeros((0, 2, 2))
-        self._check_values(ms, scal, ((cov3, idx3), (cov2, idx2)), time_s)
+        if not checked:
+            self._check_values(ms, scal, ((cov3, idx3), (cov2, idx2)), time_s)
         if speed_mps is not None:
             clutter = self._stationary_clutter(ms, has_angle, scal, speed_mps)
             if np.any(clutter):
                 kept = np.flatnonzero(~clutter)
-                batch, order, _ = self._build_batch([ms[i] for i in kept], time_s, None)
+                batch, order, _ = self._build_batch([ms[i] for i in kept], time_s, None,
+                                                    checked=True)
                 return batch, kept[order], int(np.count_nonzero(clutter))
 
         # Canonical order: with azimuth first, then by range, azimuth, range rate and the
