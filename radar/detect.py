@@ -90,6 +90,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage, optimize, stats
+from threadpoolctl import threadpool_limits
 
 from radar.config import DetectionConfig, FmcwWaveform
 from radar.scene import SOURCE_CLUTTER, SOURCE_GHOST, SOURCE_OBJECT, Sources, group_sums
@@ -202,7 +203,14 @@ def training_eigenvalues(config: DetectionConfig, below: int, above: int, window
         lag_r = _circular_lag(off[:, None, 0] - off[None, :, 0], range_period)
         lag_d = _circular_lag(off[:, None, 1] - off[None, :, 1], n_doppler_bins)
         corr = bin_correlation(window, lag_r) * bin_correlation(window, lag_d)
-        lam = np.clip(np.linalg.eigvalsh(corr), 0.0, None)  # PSD; clip rounding below 0
+        # one BLAS thread: LAPACK's eigensolver rounds these 100-250 eigenvalues differently
+        # with the size of OpenBLAS's pool (by 1e-14 at 248 cells), and they set the CFAR
+        # threshold and the false-alarm model derived from it, so a process with two threads
+        # (a library user, a test) would detect otherwise than the command line, which runs on
+        # one (harness.executors.single_blas_thread)
+        with threadpool_limits(limits=1):
+            lam = np.linalg.eigvalsh(corr)
+        lam = np.clip(lam, 0.0, None)  # PSD; clip rounding below 0
     lam.setflags(write=False)
     return lam
 

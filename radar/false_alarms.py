@@ -125,7 +125,10 @@ __all__ = [
 MODEL_DRAWS = 16384  # importance draws per model: rate to about 1 % (1 sigma)
 MODEL_SEED = 20_261_213  # the model is a fixed function of the config: same draws every run
 _CHUNK = 2048  # draws per vectorised batch (about 45 MB of complex noise for N = 4)
-MODEL_FORMAT = 1  # bump when the derivation changes, so that cached models are not reused
+# bump when the derivation changes, so that cached models are not reused. 2: the CFAR
+# threshold's eigenvalues on one BLAS thread (models cached by format 1 hold the thresholds of
+# whatever pool the deriving process had)
+MODEL_FORMAT = 2
 _CACHE_DIR = Path(__file__).parent / "__pycache__" / "false_alarms"
 
 

@@ -103,6 +103,28 @@ def test_exact_threshold_rows_of_the_default_sensor():
     assert float(cfar_pfa(independent[70], 4, lam)) / 1e-6 == pytest.approx(1.4816, abs=1e-3)
 
 
+@pytest.mark.parametrize("rows", [(10, 10), (3, 10)])  # a full and a truncated window
+def test_threshold_does_not_depend_on_the_blas_thread_pool(rows):
+    # LAPACK's eigensolver rounds the training cells' eigenvalues differently on two OpenBLAS
+    # threads than on one (by ~1e-14 at 248 cells); the threshold, and the false-alarm model
+    # derived from it, must be the command line's (one thread) in any process
+    from threadpoolctl import threadpool_limits
+
+    from radar.false_alarms import derive_false_alarm_model
+    from radar.sparse import _model_key
+
+    uncached = training_eigenvalues.__wrapped__
+    with threadpool_limits(limits=1):
+        one = uncached(CFG.detection, *rows, "hann", 128, 256)
+        model_one = derive_false_alarm_model(_model_key(RadarConfig()), n_draws=256)
+    with threadpool_limits(limits=2):
+        two = uncached(CFG.detection, *rows, "hann", 128, 256)
+        model_two = derive_false_alarm_model(_model_key(RadarConfig()), n_draws=256)
+    assert np.array_equal(one, two)
+    assert all(np.array_equal(a, b) for a, b in zip(model_one.records, model_two.records,
+                                                    strict=True))
+
+
 def test_exact_threshold_refuses_guard_cells_the_window_correlates():
     with pytest.raises(ValueError, match="guard cells >= 2"):
         cfar_threshold(DetectionConfig(guard_cells=(1, 2)), 141, 128, 4, window="hann")
