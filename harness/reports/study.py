@@ -573,19 +573,43 @@ def _extent(summary: Mapping) -> tuple[float, float]:
     return (x if x > 0 else 1.0), (y if y > 0 else 1.0)
 
 
-def plot_operating_curves(path: Path, summary: Mapping) -> None:
-    """Phantom brake events per hour against missed-lead seconds per hour, one curve per
-    gate, one point per threshold, 95 % intervals on both axes, collisions marked, the
-    shipped threshold a star, off and always as references."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9.5, 6.2), layout="constrained")
-    fams = list(summary["curves"])
+# a zoom panel is added when the gates' points and intervals span less than this share of the
+# full view on both axes: their labels would otherwise print over each other
+ZOOM_SHARE = 0.3
+def _curve_points(summary: Mapping) -> dict[str, list[Mapping]]:
+    """Each gate's points that have both rates."""
+    return {fam: [p for p in summary["curves"][fam]
+                  if p["phantom_per_h"]["value"] is not None
+                  and p["missed_lead_s_per_h"]["value"] is not None]
+            for fam in summary["curves"]}
+
+
+def _zoom_box(summary: Mapping) -> tuple[float, float, float, float] | None:
+    """(x0, x1, y0, y1) around every gate point and its interval, with a margin; None when
+    they are spread enough to read in the full view (or there are none)."""
+    pts = [p for pts in _curve_points(summary).values() for p in pts]
+    if len(pts) < 2:
+        return None
+    def span(key: str) -> tuple[float, float]:
+        lo = [p[key]["ci95"][0] if p[key].get("ci95") else p[key]["value"] for p in pts]
+        hi = [p[key]["ci95"][1] if p[key].get("ci95") else p[key]["value"] for p in pts]
+        return min(lo), max(hi)
+    (x0, x1), (y0, y1) = span("missed_lead_s_per_h"), span("phantom_per_h")
+    x_hi, y_hi = _extent(summary)
+    if x1 - x0 > ZOOM_SHARE * x_hi or y1 - y0 > ZOOM_SHARE * y_hi:
+        return None
+    # margins: a third of the span, at least 3 % of the full view
+    mx, my = max(0.33 * (x1 - x0), 0.03 * x_hi), max(0.33 * (y1 - y0), 0.03 * y_hi)
+    return x0 - mx, x1 + mx, y0 - my, y1 + my
+
+
+def _draw_curves(ax, summary: Mapping, *, labels: bool) -> list[tuple]:
+    """The gates' curves (stars, collision rings) and the references on ``ax``; returns the
+    point labels to place, ``(x, y, text, colour)`` (none unless ``labels``)."""
+    placed: list[tuple] = []
     order = summary["policies"]  # the colours of compute.png and of every other plot
     collided_label = False
-    for fam in fams:
-        pts = [p for p in summary["curves"][fam]
-               if p["phantom_per_h"]["value"] is not None
-               and p["missed_lead_s_per_h"]["value"] is not None]
+    for fam, pts in _curve_points(summary).items():
         if not pts:
             continue
         colour = policy_colour(fam, order)
@@ -600,15 +624,17 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
             if p.get("shipped"):
                 ax.plot(x, y, marker="*", ms=17, color=colour, mec="black", mew=1.0,
                         zorder=5, ls="none")
-            if len(pts) > 1:
-                ax.annotate(p["label"], (x, y), textcoords="offset points", xytext=(10, 7),
-                            fontsize=7.5, color=colour)
             if p["collision_runs"]:
                 ax.plot(x, y, marker="o", ms=15, mfc="none", mec="red", mew=2.0, zorder=6,
                         ls="none", label=None if collided_label else "runs with a collision")
                 collided_label = True
-                ax.annotate(f"{p['collision_runs']} coll.", (x, y), textcoords="offset points",
-                            xytext=(6, -11), fontsize=7.5, color="red")
+            if labels:
+                text = p["label"] if len(pts) > 1 else ""
+                if p["collision_runs"]:
+                    text = f"{text}, {p['collision_runs']} coll." if text \
+                        else f"{p['collision_runs']} coll."
+                if text:
+                    placed.append((x, y, text, "red" if p["collision_runs"] else colour))
     markers = {"off": "s", "always": "^"}
     # the references are drawn above the curves' stars and collision rings (zorder 5-6): a
     # gate whose shipped point lands on always's must not hide always (the star is larger)
@@ -626,24 +652,114 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
                     zorder=reference_zorder,
                     label=None if collided_label else "runs with a collision")
             collided_label = True
-            ax.annotate(f"{p['collision_runs']} coll.", (x, y), textcoords="offset points",
-                        xytext=(6, -11), fontsize=7.5, color="red")
-    ax.plot([], [], marker="*", ms=13, color="white", mec="black", ls="none",
-            label="shipped threshold")
+            placed.append((x, y, f"{pol}, {p['collision_runs']} coll.", "red"))
     ax.set_xlabel("missed-lead time [s per hour driven]")
     ax.set_ylabel("phantom brake events [per hour driven]")
+    ax.grid(alpha=0.3)
+    return placed
+
+
+# the smallest vertical distance [points] between two point labels, and their offset right
+LABEL_SPACING_PT = 11.0
+LABEL_OFFSET_PT = 13.0  # clear of the collision ring (radius 7.5-8.5 points)
+
+
+def _spread(ys: list[float], gap: float) -> list[float]:
+    """Positions for labels at ascending ``ys``, at least ``gap`` apart: labels that would
+    overlap form a block centred on their points' mean, blocks merged until none overlap."""
+    blocks = [[y] for y in ys]  # each block: the points' ys it holds
+    def placed(block: list[float]) -> list[float]:
+        mid = sum(block) / len(block)
+        return [mid + (k - (len(block) - 1) / 2) * gap for k in range(len(block))]
+    merged = True
+    while merged:
+        merged = False
+        for k in range(len(blocks) - 1):
+            if placed(blocks[k + 1])[0] - placed(blocks[k])[-1] < gap:
+                blocks[k:k + 2] = [blocks[k] + blocks[k + 1]]
+                merged = True
+                break
+    return [y for block in blocks for y in placed(block)]
+
+
+def _place_labels(ax, labels: list[tuple]) -> None:
+    """Annotate ``(x, y, text, colour)`` points right of each point, the labels pushed apart
+    vertically (in display space, after the layout) so that none prints over another; a thin
+    leader joins a label that had to move to its point."""
+    fig = ax.figure
+    fig.canvas.draw()  # the layout engine's final positions, for the display transform
+    to_display = ax.transData
+    pt = fig.dpi / 72.0
+    inside = []
+    x_lo, x_hi = sorted(ax.get_xlim())
+    y_lo, y_hi = sorted(ax.get_ylim())
+    for x, y, text, colour in labels:
+        if x_lo <= x <= x_hi and y_lo <= y <= y_hi:  # a zoom panel's labels of its own points
+            inside.append((*to_display.transform((x, y)), x, y, text, colour))
+    inside.sort(key=lambda item: item[1])
+    ys = _spread([item[1] for item in inside], LABEL_SPACING_PT * pt)
+    for (_, yd, x, y, text, colour), y_new in zip(inside, ys, strict=True):
+        dy = (y_new - yd) / pt
+        moved = abs(dy) > 2.0
+        ax.annotate(text, (x, y), textcoords="offset points",
+                    xytext=(LABEL_OFFSET_PT + (6.0 if moved else 0.0), dy - 3.0),
+                    fontsize=7.5, color=colour, zorder=9,
+                    bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.75),
+                    arrowprops=dict(arrowstyle="-", color=colour, lw=0.6, alpha=0.7)
+                    if moved else None)
+
+
+def plot_operating_curves(path: Path, summary: Mapping) -> None:
+    """Phantom brake events per hour against missed-lead seconds per hour, one curve per
+    gate, one point per threshold, 95 % intervals on both axes, collisions marked, the
+    shipped threshold a star, off and always as references. When the gates' points crowd
+    a small part of the view (:data:`ZOOM_SHARE`), a second panel shows them enlarged, with
+    their labels, and the full view marks the zoomed box."""
+    plt = pyplot()
+    zoom = _zoom_box(summary)
+    if zoom is None:
+        fig, ax = plt.subplots(figsize=(9.5, 6.2), layout="constrained")
+        axes = (ax,)
+    else:
+        fig, axes = plt.subplots(1, 2, figsize=(13.5, 6.2), layout="constrained",
+                                 width_ratios=(1.0, 1.15))
+        ax = axes[0]
+    full_labels = _draw_curves(ax, summary, labels=True)
     # room for the labels right and above, and points on 0 clear of the axes
     x_hi, y_hi = _extent(summary)
     ax.set_xlim(-0.04 * x_hi, 1.15 * x_hi)
     ax.set_ylim(-0.04 * y_hi, 1.1 * y_hi)
-    ax.grid(alpha=0.3)
     n = len(summary["seeds"])
     # two lines: one would be wider than the axes, which the legend on the right narrows,
     # and the layout clips a title wider than the figure
     ax.set_title(f"Closed-loop operating curves: {len(summary['scenarios'])} scenarios x "
                  f"{n} seeds\n95 % bootstrap intervals over seeds", fontsize=11)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if zoom is not None:
+        x0, x1, y0, y1 = zoom
+        ax.add_patch(pyplot_rectangle(plt, (x0, y0), x1 - x0, y1 - y0))
+        zoom_labels = _draw_curves(axes[1], summary, labels=True)
+        axes[1].set_xlim(x0, x1)
+        axes[1].set_ylim(y0, y1)
+        axes[1].set_title("the gates' points enlarged (dashed box on the left)", fontsize=11)
+    ax.plot([], [], marker="*", ms=13, color="white", mec="black", ls="none",
+            label="shipped threshold")
+    axes[-1].legend(*ax.get_legend_handles_labels(), fontsize=8, loc="upper left",
+                    bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if zoom is None:
+        _place_labels(ax, full_labels)
+    else:
+        # the full view labels only the references outside the box; the panel the rest
+        x0, x1, y0, y1 = zoom
+        _place_labels(ax, [lb for lb in full_labels
+                           if not (x0 <= lb[0] <= x1 and y0 <= lb[1] <= y1)])
+        _place_labels(axes[1], zoom_labels)
     save_figure(fig, path, dpi=110)
+
+
+def pyplot_rectangle(plt, xy: tuple[float, float], width: float, height: float):
+    """The dashed grey box that marks a zoomed region."""
+    return plt.Rectangle(xy, width, height, fill=False, ls="--", lw=1.0, ec="0.35",
+                         zorder=8)
 
 
 def plot_compute(path: Path, summary: Mapping) -> None:

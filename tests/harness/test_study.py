@@ -368,3 +368,47 @@ def test_a_reference_point_is_drawn_above_a_shipped_star_on_the_same_spot(tmp_pa
     pyplot().close(figures[0])
     assert triangle.get_zorder() > star.get_zorder()
     assert ring.get_zorder() > star.get_zorder()  # always's collision mark is not hidden either
+
+
+def test_point_labels_never_overlap_and_stay_by_their_points():
+    from harness.reports.study import _spread
+
+    ys = [0.0, 1.0, 2.0, 50.0, 51.0, 100.0]
+    placed = _spread(ys, 10.0)
+    assert all(b - a >= 10.0 - 1e-9 for a, b in zip(placed, placed[1:], strict=False))
+    # each crowded block is centred on its own points; an isolated label does not move
+    assert placed[:3] == [-9.0, 1.0, 11.0] and placed[3:5] == [45.5, 55.5]
+    assert placed[5] == 100.0
+
+
+def _crowded_summary(spread: float) -> dict:
+    def pt(v: float) -> dict:
+        return {"value": v, "ci95": [v - spread, v + spread]}
+    curve = [{"label": f"t1={t} dB", "shipped": t == 19, "phantom_per_h": pt(15.0 + 0.5 * k),
+              "missed_lead_s_per_h": pt(330.0 - 2 * k), "collision_runs": 29}
+             for k, t in enumerate((17, 19, 21))]
+    return {"policies": ["off", "always", "verify"], "curves": {"verify": curve},
+            "reference_points": {"off": {"phantom_per_h": pt(46.0),
+                                         "missed_lead_s_per_h": pt(714.0),
+                                         "collision_runs": 61}},
+            "scenarios": ["a", "b"], "seeds": [0, 1, 2]}
+
+
+@pytest.mark.parametrize(("spread", "panels"), [(2.0, 2), (200.0, 1)])
+def test_crowded_operating_points_get_an_enlarged_panel(tmp_path, monkeypatch, spread, panels):
+    """Three thresholds within a few s/h of each other: their labels would print over each
+    other in the full view, so a second panel shows them enlarged (not when they are spread)."""
+    import harness.reports.study as study_module
+    from harness.reports.style import pyplot
+
+    figures = []
+    monkeypatch.setattr(study_module, "save_figure", lambda fig, path, **kw: figures.append(fig))
+    study_module.plot_operating_curves(tmp_path / "curves.png", _crowded_summary(spread))
+    fig = figures[0]
+    assert len(fig.axes) == panels
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    # every threshold labelled once, in the panel that shows it readably
+    assert sorted(t for t in texts if t.startswith("t1=")) == [
+        "t1=17 dB, 29 coll.", "t1=19 dB, 29 coll.", "t1=21 dB, 29 coll."]
+    pyplot().close(fig)
+
