@@ -46,6 +46,23 @@ the gate calls reliable: the single-source ML angle with its CRB variance
 widening of a within-outline split (``sep^2 / 12``) no longer applies, since there is no split.
 The resolver call still counts as a call.
 
+What a merge hands on (``VehicleOrderConfig.merge``). ``"ml"`` (the default, and what every
+stored ``order=vehicle`` token means): the single-source ML angle with its CRB. ``"dominant"``:
+the split's stronger source (larger fitted amplitude) with its two-source CRB variance. The
+single-source ML angle of several interfering scatterers glints: where they nearly cancel it
+falls outside the car (the classic angle glint of an extended target, Sherman and Barton,
+*Monopulse Principles and Techniques*, 2nd ed., Artech House 2011, ch. 14), and on a true pair
+the split failed to resolve it lies between the cars. The stronger source of the two-source
+fit stays on one scatterer. Measured on the merges of development seeds 100-104 (masked-lead-v1)
+and 100-102 (lead-brake-v1, stop-and-go-v1, cut-in-v1), chain
+``verify+order=vehicle+memory=on``, lateral distance from the nearest true car of the cell
+(its scatterers' power-weighted position), median / 90th percentile: lone cars, splits merged
+as narrower than an outline (60 % of their merges), ML 0.32-0.45 / 1.38-1.78 m, the stronger
+source 0.57-0.58 / 0.86-1.05 m; true pairs merged as narrow (17 % of masked-lead's pair splits:
+the fit collapsed to 1.1-1.2 m apart against 3.95 m), ML 1.33 / 4.62 m, the stronger source
+1.12 / 1.73 m (``out/s6/diag/merges.py`` in the session notes; docs/angles.md, "What a merge
+hands on").
+
 Bias kept by a merge. The ML angle of a merged split is pulled towards the weaker source by
 about the amplitude ratio ``sqrt(p / (1 - p))`` times their separation (``p`` the weaker's
 power share; 0.14 at 2 %). At N = 4 (beamwidth 30 deg), noise-free, over every relative
@@ -71,12 +88,16 @@ from radar.config import UniformLinearArray
 from radar.errors import ConfigError, check_real
 from radar.resolve import AngleHypothesis
 
-__all__ = ["VehicleOrderConfig", "VehicleModelOrder", "ORDERS", "across_los_separation_m",
-           "outline_cross_extent_m", "added_power_shares"]
+__all__ = ["VehicleOrderConfig", "VehicleModelOrder", "ORDERS", "MERGES", "DEFAULT_MERGE",
+           "across_los_separation_m", "outline_cross_extent_m", "added_power_shares"]
 
 # the model-order rules of a split: "glrt", the resolver's own (two point sources against
 # white noise); "vehicle", the GLRT and then VehicleModelOrder
 ORDERS = ("glrt", "vehicle")
+# what a split the vehicle order merges hands on: "ml", the single-source ML angle with its
+# CRB; "dominant", the split's stronger source with its two-source CRB (module docstring)
+MERGES = ("ml", "dominant")
+DEFAULT_MERGE = "ml"
 # The largest vehicle outline: the tracker's constants (tracker.config
 # DEFAULT_CLUSTER_MAX_LENGTH_M and DEFAULT_CLUSTER_MAX_WIDTH_M); a test pins the two equal.
 DEFAULT_MAX_LENGTH_M = 5.5  # [m]
@@ -130,9 +151,13 @@ class VehicleOrderConfig:
     max_length_m: float = DEFAULT_MAX_LENGTH_M  # [m] L of the largest vehicle outline
     max_width_m: float = DEFAULT_MAX_WIDTH_M  # [m] W of the largest vehicle outline
     min_added_share: float = DEFAULT_MIN_ADDED_SHARE  # of ||P_2 r||^2, in [0, 0.5)
+    merge: str = DEFAULT_MERGE  # one of MERGES: what a merged split hands on
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
+        if self.merge not in MERGES:
+            raise ConfigError(f"the 'merge' parameter of {owner} must be one of "
+                              f"{', '.join(MERGES)}; got {self.merge!r}")
         check_real(owner, "max_length_m", self.max_length_m, low=0.0, low_open=True)
         check_real(owner, "max_width_m", self.max_width_m, low=0.0, low_open=True)
         check_real(owner, "min_added_share", self.min_added_share, low=0.0, high=0.5,
@@ -169,3 +194,13 @@ class VehicleModelOrder:
         if across_los_separation_m(range_m, t1, t2) <= extent:
             return False  # 1. one outline can hold both
         return min(added_power_shares(self.array, snapshot, t1, t2)) >= cfg.min_added_share
+
+    @staticmethod
+    def dominant(angles: tuple[AngleHypothesis, ...]) -> AngleHypothesis:
+        """The stronger of a split's two hypotheses (larger fitted amplitude; the first on a
+        tie), with its own (two-source) variance."""
+        if len(angles) != 2:
+            raise ValueError(f"the 'angles' parameter of VehicleModelOrder.dominant must be "
+                             f"two hypotheses; got {len(angles)}")
+        return angles[1] if abs(angles[1].amplitude) > abs(angles[0].amplitude) else angles[0]
+

@@ -43,7 +43,9 @@ Model order of a split. With a :class:`~radar.order.VehicleModelOrder` (``order=
 detection the resolver split into two sources that cannot be two vehicles (closer across the
 line of sight than one vehicle outline, or a second source with almost no power: see
 :mod:`radar.order`) is handed on as one: the single-source ML angle with its CRB variance, as
-for a detection the gate calls reliable. ``ProcessedFrame.splits_merged`` counts them.
+for a detection the gate calls reliable, or with ``VehicleOrderConfig.merge = "dominant"`` the
+split's stronger source with its two-source variance. ``ProcessedFrame.splits_merged`` counts
+them.
 
 Forced reactions. ``process(frame, force_resolve=...)`` sends the listed detections (indices
 into ``frame.detections``) to the resolver whatever the verifier says, as if flagged (their
@@ -224,8 +226,11 @@ class AngleProcessor:
                 angles = res.angles
                 if (self.order is not None and len(angles) == 2
                         and not self.order.two_vehicles(angles, det.range_m, snaps[i])):
-                    # one vehicle: what a reliable detection hands on (radar.order)
-                    angles = self._ml_hypothesis(float(ml[i]), det)
+                    # one vehicle (radar.order): what a reliable detection hands on, or the
+                    # split's stronger source
+                    angles = ((self.order.dominant(angles),)
+                              if self.order.config.merge == "dominant"
+                              else self._ml_hypothesis(float(ml[i]), det))
                     merged += 1
             else:
                 angles = self._ml_hypothesis(float(ml[i]), det)

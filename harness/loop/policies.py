@@ -13,7 +13,8 @@ name         angle chain
 ``oracle``   no radar: the ACC follows the ground-truth lead
 ===========  ==================================================================================
 
-Only ``verify`` takes keys, and ``always`` takes ``order`` (``off+gate=glrt`` is refused):
+Only ``verify`` takes keys, and ``always`` takes ``order`` and ``merge`` (``off+gate=glrt`` is
+refused):
 
 ==========  ===============================================  ==========================
 key         meaning                                          default
@@ -36,6 +37,10 @@ key         meaning                                          default
             (then one vehicle unless the two sources are
             farther apart than one vehicle outline and the
             weaker has real power; :mod:`radar.order`)
+``merge``   what a split the vehicle order merges hands   :data:`DEFAULT_MERGE`
+            on (order=vehicle): ml (the single-source ML
+            angle), dominant (the split's stronger source;
+            :mod:`radar.order`)
 ``memory``  on: the verdict lives on the track               off
             (:mod:`harness.loop.perception`)
 ``clear``   reliable verdicts in a row that clear a track    :data:`DEFAULT_CLEAR`
@@ -81,13 +86,14 @@ from radar.detectors import (
     StdOnlyDetector,
 )
 from radar.estimate import MlAngleEstimator
-from radar.order import ORDERS, VehicleModelOrder
+from radar.order import DEFAULT_MERGE, MERGES, ORDERS, VehicleModelOrder, VehicleOrderConfig
 from radar.pipeline import AngleProcessor
 from radar.resolve import REACTIONS, DropResolver, InflateResolver, TwoSourceResolver
 from radar.verify import AngleVerifier, VerifierConfig
 
 __all__ = ["NAMES", "ALIASES", "POLICIES", "GATES", "VERIFIERS", "KEYS", "DEFAULT_CLEAR",
            "TRIGGERS", "default_trigger", "DEFAULT_PROBATION", "ORDERS", "DEFAULT_ORDER",
+           "MERGES", "DEFAULT_MERGE",
            "PolicySpec", "PolicyError", "parse_policy", "canonical_policy", "with_gate",
            "policy_table", "build_angle_processor"]
 
@@ -98,8 +104,11 @@ POLICIES = ("off", "verify", "verify-drop", "always", "oracle")
 GATES = ("patent", "k-only", "std-only", "glrt", "patent-snr")
 VERIFIERS = GATES  # the choices of --verifier (sugar for +gate=)
 MEMORY = ("off", "on")
-KEYS = ("gate", "t1", "t2", "pfa", "react", "order", "memory", "clear", "trigger",
+KEYS = ("gate", "t1", "t2", "pfa", "react", "order", "merge", "memory", "clear", "trigger",
         "probation")
+# the keys always takes (the resolver on every detection: its model order and what a merge
+# hands on)
+_ALWAYS_KEYS = ("order", "merge")
 # The model order of a split (radar.order): "glrt" is the resolver's own decision.
 DEFAULT_ORDER = "glrt"
 # What puts a track under memory (harness.loop.perception.VerdictMemory): "flag", a detection
@@ -144,6 +153,7 @@ _VALUE_HELP = {
     "pfa": "a number in (0, 0.5] (false-alarm rate)",
     "react": "one of " + ", ".join(REACTIONS),
     "order": "one of " + ", ".join(ORDERS),
+    "merge": "one of " + ", ".join(MERGES),
     "memory": "one of " + ", ".join(MEMORY),
     "clear": f"an int in [1, {MAX_CLEAR}] (reliable verdicts in a row)",
     "trigger": "one of " + ", ".join(TRIGGERS),
@@ -163,14 +173,14 @@ def _number(x: float) -> str:
 def _no_keys(name: str, keys: list[str]) -> str:
     """The one wording for keys a name does not take."""
     if name == "always":
-        return f"always takes only the key order; got {', '.join(keys)}"
-    return f"{name} takes no keys (only verify takes keys; always takes order); got " \
-        + ", ".join(keys)
+        return f"always takes only the keys order and merge; got {', '.join(keys)}"
+    return f"{name} takes no keys (only verify takes keys; always takes order and merge); " \
+        f"got " + ", ".join(keys)
 
 
 def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
              trigger: str | None = None, probation: bool | None = None,
-             order: str = DEFAULT_ORDER) -> str | None:
+             order: str = DEFAULT_ORDER, merge: str = DEFAULT_MERGE) -> str | None:
     """What is wrong with these values, in words (None: a valid spec)."""
     if name not in NAMES:
         return (f"unknown policy name {name!r}; expected one of {', '.join(NAMES)} "
@@ -178,12 +188,13 @@ def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
     given = [k for k, v in (("gate", gate != "patent"), ("t1", t1 is not None),
                             ("t2", t2 is not None), ("pfa", pfa is not None),
                             ("react", react != "recompute"), ("order", order != DEFAULT_ORDER),
+                            ("merge", merge != DEFAULT_MERGE),
                             ("memory", memory),
                             ("clear", clear is not None),
                             ("trigger", trigger is not None),
                             ("probation", probation is not None)) if v]
-    if name == "always" and [k for k in given if k != "order"]:
-        return _no_keys(name, [k for k in given if k != "order"])
+    if name == "always" and [k for k in given if k not in _ALWAYS_KEYS]:
+        return _no_keys(name, [k for k in given if k not in _ALWAYS_KEYS])
     if name not in ("verify", "always") and given:
         return _no_keys(name, given)
     if gate not in GATES:
@@ -195,6 +206,11 @@ def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
     if order != DEFAULT_ORDER and react != "recompute":
         return (f"order={order} needs react=recompute (only the two-source resolver splits "
                 f"a detection); got react={react}")
+    if merge not in MERGES:
+        return f"merge must be {_VALUE_HELP['merge']}; got {merge!r}"
+    if merge != DEFAULT_MERGE and order != "vehicle":
+        return (f"merge={merge} needs order=vehicle (only the vehicle model order merges a "
+                f"split); got order={order}")
     for key, value, gates in (("t1", t1, _T1_GATES), ("t2", t2, _T2_GATES),
                               ("pfa", pfa, _PFA_GATES)):
         if value is not None and gate not in gates:
@@ -240,7 +256,8 @@ class PolicySpec:
     reliable verdicts in a row that clear it (None: :data:`DEFAULT_CLEAR`); ``trigger``: one
     of :data:`TRIGGERS`, what puts a track under memory (None: :func:`default_trigger`);
     ``probation``: a new track starts under memory (None: :data:`DEFAULT_PROBATION`);
-    ``order``: one of :data:`radar.order.ORDERS`, the model order of a split.
+    ``order``: one of :data:`radar.order.ORDERS`, the model order of a split; ``merge``: one
+    of :data:`radar.order.MERGES`, what a split the vehicle order merges hands on.
     Defaults equal to the defaults are normalised away (``pfa=0.01`` is ``pfa=None``), so two
     specs of one chain compare equal and have one :attr:`canonical` token."""
 
@@ -255,6 +272,7 @@ class PolicySpec:
     trigger: str | None = None
     probation: bool | None = None
     order: str = DEFAULT_ORDER
+    merge: str = DEFAULT_MERGE
 
     def __post_init__(self) -> None:
         for f in ("t1_db", "t2_deg", "pfa"):  # ints are numbers too
@@ -271,7 +289,8 @@ class PolicySpec:
         if self.memory is True and self.probation is DEFAULT_PROBATION:
             object.__setattr__(self, "probation", None)
         problem = _problem(self.name, self.gate, self.t1_db, self.t2_deg, self.pfa, self.react,
-                           self.memory, self.clear, self.trigger, self.probation, self.order)
+                           self.memory, self.clear, self.trigger, self.probation, self.order,
+                           self.merge)
         if problem is not None:
             raise PolicyError(f"invalid PolicySpec: {problem}")
 
@@ -291,6 +310,8 @@ class PolicySpec:
             parts.append(f"react={self.react}")
         if self.order != DEFAULT_ORDER:
             parts.append(f"order={self.order}")
+        if self.merge != DEFAULT_MERGE:
+            parts.append(f"merge={self.merge}")
         if self.memory:
             parts.append("memory=on")
         if self.clear is not None:
@@ -343,9 +364,9 @@ def _suggest(word: str, choices) -> str:
 def _parse_value(key: str, text: str):
     """The typed value of ``key=text``, or raise ValueError with the wording of the problem."""
     bad = ValueError(f"{key} must be {_VALUE_HELP[key]}; got {text!r}")
-    if key in ("gate", "react", "order", "memory", "trigger", "probation"):
-        choices = {"gate": GATES, "react": REACTIONS, "order": ORDERS, "memory": MEMORY,
-                   "trigger": TRIGGERS, "probation": PROBATION}[key]
+    if key in ("gate", "react", "order", "merge", "memory", "trigger", "probation"):
+        choices = {"gate": GATES, "react": REACTIONS, "order": ORDERS, "merge": MERGES,
+                   "memory": MEMORY, "trigger": TRIGGERS, "probation": PROBATION}[key]
         if text not in choices:
             raise ValueError(f"{key} must be {_VALUE_HELP[key]}; got {text!r}"
                              + _suggest(text, choices))
@@ -369,7 +390,7 @@ def _parse_value(key: str, text: str):
 
 
 _FIELD = {"gate": "gate", "t1": "t1_db", "t2": "t2_deg", "pfa": "pfa", "react": "react",
-          "order": "order",
+          "order": "order", "merge": "merge",
           "memory": "memory", "clear": "clear", "trigger": "trigger",
           "probation": "probation"}
 
@@ -410,14 +431,15 @@ def parse_policy(token: str) -> PolicySpec:
     # the keys a name takes, by name (a key given at its default value is still a key)
     if head not in ("verify", "always") and values:
         raise PolicyError(f"{where}: {_no_keys(head, list(values))}")
-    if head == "always" and set(values) - {"order"}:
-        raise PolicyError(f"{where}: {_no_keys(head, [k for k in values if k != 'order'])}")
+    if head == "always" and set(values) - set(_ALWAYS_KEYS):
+        raise PolicyError(f"{where}: "
+                          f"{_no_keys(head, [k for k in values if k not in _ALWAYS_KEYS])}")
     kwargs = {_FIELD[k]: v for k, v in values.items()}
     problem = _problem(head, kwargs.get("gate", "patent"), kwargs.get("t1_db"),
                        kwargs.get("t2_deg"), kwargs.get("pfa"),
                        kwargs.get("react", "recompute"), kwargs.get("memory", False),
                        kwargs.get("clear"), kwargs.get("trigger"), kwargs.get("probation"),
-                       kwargs.get("order", DEFAULT_ORDER))
+                       kwargs.get("order", DEFAULT_ORDER), kwargs.get("merge", DEFAULT_MERGE))
     if problem is not None:
         raise PolicyError(f"{where}: {problem}")
     return PolicySpec(name=head, **kwargs)
@@ -464,6 +486,8 @@ def policy_table() -> dict:
             "react": {"choices": list(REACTIONS), "default": "recompute", "applies": "verify"},
             "order": {"choices": list(ORDERS), "default": DEFAULT_ORDER,
                       "applies": "verify (react=recompute), always"},
+            "merge": {"choices": list(MERGES), "default": DEFAULT_MERGE,
+                      "applies": "verify, always (order=vehicle)"},
             "memory": {"choices": list(MEMORY), "default": "off", "applies": "verify"},
             "clear": {"choices": _VALUE_HELP["clear"], "default": str(DEFAULT_CLEAR),
                       "applies": "verify, memory=on"},
@@ -490,7 +514,8 @@ def build_angle_processor(policy: str | PolicySpec, radar: RadarConfig,
     common = dict(array=array, waveform=radar.waveform, estimator=estimator)
     if spec.name == "off":
         return AngleProcessor(**common)
-    order = VehicleModelOrder(array) if spec.order == "vehicle" else None
+    order = (VehicleModelOrder(array, VehicleOrderConfig(merge=spec.merge))
+             if spec.order == "vehicle" else None)
     if spec.name == "always":
         return AngleProcessor(**common, resolver=TwoSourceResolver(array), order=order)
     cfg = verifier_config or default_verifier_config()
