@@ -29,7 +29,7 @@ def run(args: argparse.Namespace, command_line: str) -> int:
     table = policy_table()
     print("policy token: NAME or NAME+key=value+... (e.g. verify+gate=glrt+memory=on)")
     print("names:   " + ", ".join(table["names"])
-          + "   (only verify takes keys; always takes order)")
+          + "   (only verify takes keys; always takes order and merge)")
     print("aliases: " + ", ".join(f"{a} = {t}" for a, t in table["aliases"].items()))
     print("keys (canonical order; defaults are left out of the canonical token):")
     width = max(len(k) for k in table["keys"])

@@ -96,17 +96,17 @@ def test_a_spec_built_in_python_is_validated_and_normalised():
         PolicySpec(name="verify", t1_db=float("nan"))
 
 
-NO_KEYS = "takes no keys (only verify takes keys; always takes order); got"
+NO_KEYS = "takes no keys (only verify takes keys; always takes order and merge); got"
 BAD = [
     ("verfy", "unknown name 'verfy'; expected one of off, verify, always, oracle (aliases: "
               "verify-drop); did you mean 'verify'?"),
     ("fast", "unknown name 'fast'; expected one of off, verify, always, oracle (aliases: "
              "verify-drop)"),
     ("off+gate=glrt", f"off {NO_KEYS} gate"),
-    ("always+react=drop", "always takes only the key order; got react"),
+    ("always+react=drop", "always takes only the keys order and merge; got react"),
     ("oracle+memory=on", f"oracle {NO_KEYS} memory"),
     ("verify+gat=glrt", "unknown key 'gat'; the keys are gate, t1, t2, pfa, react, order, "
-                        "memory, clear, trigger, probation; did you mean 'gate'?"),
+                        "merge, memory, clear, trigger, probation; did you mean 'gate'?"),
     ("verify+gate=mdl", "gate must be one of patent, k-only, std-only, glrt, patent-snr; "
                         "got 'mdl'"),
     ("verify+react=inflat", "react must be one of recompute, drop, inflate; got 'inflat'; "
@@ -140,13 +140,19 @@ BAD = [
     ("off+react=recompute", f"off {NO_KEYS} react"),  # a key at its default value is still a key
     ("off+gate=patent", f"off {NO_KEYS} gate"),
     ("oracle+order=glrt", f"oracle {NO_KEYS} order"),
-    ("always+memory=off", "always takes only the key order; got memory"),
+    ("always+memory=off", "always takes only the keys order and merge; got memory"),
     ("off+order=vehicle", f"off {NO_KEYS} order"),
-    ("always+order=vehicle+memory=on", "always takes only the key order; got memory"),
+    ("always+order=vehicle+memory=on", "always takes only the keys order and merge; got memory"),
     ("verify+order=vehicel", "order must be one of glrt, vehicle; got 'vehicel'; did you "
                              "mean 'vehicle'?"),
     ("verify-drop+order=vehicle", "order=vehicle needs react=recompute (only the two-source "
                                   "resolver splits a detection); got react=drop"),
+    ("verify+merge=dominant", "merge=dominant needs order=vehicle (only the vehicle model "
+                              "order merges a split); got order=glrt"),
+    ("always+merge=dominant", "merge=dominant needs order=vehicle (only the vehicle model "
+                              "order merges a split); got order=glrt"),
+    ("verify+order=vehicle+merge=strong", "merge must be one of ml, dominant; got 'strong'"),
+    ("off+merge=ml", f"off {NO_KEYS} merge"),
     ("verify+probation=on", "probation applies only with memory=on"),
     ("verify+trigger=flag", "trigger applies only with memory=on"),
     ("verify+memory=on+probation=yes", "probation must be one of off, on; got 'yes'"),
@@ -188,14 +194,15 @@ def test_the_policies_command_lists_names_aliases_and_keys(capsys):
                  "others; for verify, memory=on (split: react=recompute)",
                  "probation  off | on; default on; for verify, memory=on",
                  "order      glrt | vehicle; default glrt; for verify (react=recompute), "
-                 "always"):
+                 "always",
+                 "merge      ml | dominant; default ml; for verify, always (order=vehicle)"):
         assert line in out
     assert main(["policies", "verify-drop", "verify+t1=19.50"]) == 0
     assert capsys.readouterr().out == "verify+react=drop\nverify+t1=19.5\n"
     assert main(["policies", "off+gate=glrt"]) == 2
     assert capsys.readouterr().err == ("acc-harness: error: argument SPEC: policy "
                                        "'off+gate=glrt': off takes no keys (only verify takes "
-                                       "keys; always takes order); got gate\n")
+                                       "keys; always takes order and merge); got gate\n")
 
 
 def test_verifier_option_is_sugar_for_the_gate_key():
@@ -259,8 +266,25 @@ def test_thresholds_of_the_spec_reach_the_gate():
 @pytest.mark.parametrize("token", ["always+order=vehicle", "verify+order=vehicle",
                                    "verify+gate=glrt+order=vehicle+memory=on"])
 def test_order_vehicle_puts_the_vehicle_model_order_in_the_chain(token):
+    """(and merge=dominant its merge rule: test_merge_dominant_sets_the_orders_merge_rule)"""
     from radar.order import VehicleModelOrder, VehicleOrderConfig
 
     proc = build_angle_processor(token, RADAR)
     assert type(proc.order) is VehicleModelOrder and proc.order.config == VehicleOrderConfig()
     assert type(proc.resolver) is TwoSourceResolver
+
+
+@pytest.mark.parametrize(("token", "canonical"), [
+    ("verify+memory=on+merge=dominant+order=vehicle",
+     "verify+order=vehicle+merge=dominant+memory=on"),
+    ("always+merge=dominant+order=vehicle", "always+order=vehicle+merge=dominant"),
+    ("verify+order=vehicle+merge=ml", "verify+order=vehicle"),  # the default is left out
+])
+def test_merge_dominant_sets_the_orders_merge_rule(token, canonical):
+    from radar.order import VehicleOrderConfig
+
+    spec = parse_policy(token)
+    assert spec.canonical == canonical
+    proc = build_angle_processor(token, RADAR)
+    assert proc.order.config == VehicleOrderConfig(merge=spec.merge)
+

@@ -156,6 +156,8 @@ def test_the_pull_at_two_percent_stays_below_1_85_deg_within_one_beamwidth():
     ({"min_added_share": 0.5},
      "the 'min_added_share' parameter of VehicleOrderConfig must be a finite float in "
      "[0.0, 0.5); got 0.5"),
+    ({"merge": "strongest"},
+     "the 'merge' parameter of VehicleOrderConfig must be one of ml, dominant; got 'strongest'"),
 ])
 def test_config_errors_are_one_line(kwargs, message):
     with pytest.raises(ConfigError) as info:
@@ -219,6 +221,45 @@ def test_a_lone_car_split_by_the_glrt_is_handed_on_as_one_vehicle():
     for g, v, p, m in zip(glrt.reports, vehicle.reports, plain.reports, merged, strict=True):
         # merged: bit for bit the reliable detection's hypothesis; otherwise the resolver's
         assert v.angles == (p.angles if m else g.angles)
+
+
+def test_merge_dominant_hands_on_the_splits_stronger_source_with_its_own_variance():
+    """Angle glint: two scatterers at either end of a 1.8 m face, nearly in antiphase (50 and
+    42 in amplitude). The single-source ML angle of their sum lies 6-7 m off the car; the GLRT
+    splits every snapshot, the vehicle order merges about half of the splits (narrower than
+    the outline). Merged, ``merge="dominant"`` hands on the stronger fitted source, on the
+    car, with its two-source variance; the splits kept as two are the same under both
+    rules. (With three scatterers the stronger source of a near-cancelling fit can lie far
+    off too: docs/angles.md, "What a merge hands on".)"""
+    rng = np.random.default_rng(5)
+    face = [(-0.9, 50 + 0j), (0.9, -42 + 4j)]
+    frame = frame_of([snapshot_of(face, rng) for _ in range(100)])
+    glrt = chain(None).process(frame)
+    ml = chain(VehicleModelOrder(ARRAY)).process(frame)
+    dominant = chain(VehicleModelOrder(ARRAY, VehicleOrderConfig(merge="dominant"))).process(
+        frame)
+    assert dominant.splits_merged == ml.splits_merged >= 30  # 53 of 100 with this seed
+    lateral = {"ml": [], "dominant": []}
+    for g, m, d in zip(glrt.reports, ml.reports, dominant.reports, strict=True):
+        if len(g.angles) == 2 and len(m.angles) == 1:  # merged
+            strong = max(g.angles, key=lambda h: abs(h.amplitude))
+            assert d.angles == (strong,)
+            lateral["ml"].append(RANGE_M * math.sin(m.angles[0].azimuth_rad))
+            lateral["dominant"].append(RANGE_M * math.sin(strong.azimuth_rad))
+        else:
+            assert d.angles == m.angles
+    assert np.median(np.abs(lateral["ml"])) > 5.0  # glint: metres off the 1.8 m face
+    assert np.median(np.abs(lateral["dominant"])) < 1.2  # on the face (ends at +-0.9 m)
+
+
+def test_the_dominant_of_a_split_is_the_larger_amplitude_first_on_a_tie():
+    a = AngleHypothesis(0.01, 1e-4, 3 + 0j)
+    b = AngleHypothesis(-0.02, 2e-4, 0 + 4j)
+    assert VehicleModelOrder.dominant((a, b)) is b and VehicleModelOrder.dominant((b, a)) is b
+    tie = AngleHypothesis(0.03, 1e-4, 0 - 3j)
+    assert VehicleModelOrder.dominant((a, tie)) is a
+    with pytest.raises(ValueError, match="must be two hypotheses; got 1"):
+        VehicleModelOrder.dominant((a,))
 
 
 def test_two_cars_in_the_lanes_either_side_stay_split():
