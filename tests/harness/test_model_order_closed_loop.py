@@ -1,6 +1,8 @@
 """The vehicle model order in closed loop: a lone car followed through the resolver is one
 track (the physical outcome the order=vehicle key exists for)."""
 
+import pytest
+
 from harness.loop import RunSpec, run_episode
 from harness.loop.metrics import episode_metrics
 from scenarios.registry import load_scenario
@@ -23,13 +25,19 @@ def test_a_lone_lead_resolved_every_frame_stays_one_track():
     assert tracking("always+order=vehicle") <= 2  # 1 with this seed (0 + 1)
 
 
-def test_the_development_suite_keeps_clear_of_the_evaluation_seeds():
-    """The share of radar.order was chosen on examples/order/dev.toml; the README evaluates
-    on acc-core seeds 0-29, which the development suite must not touch."""
+@pytest.mark.parametrize(("folder", "chains"), [
+    ("order", {"verify+order=vehicle+memory=on", "always+order=vehicle"}),
+    ("merge", {"verify+order=vehicle+memory=on",
+               "verify+order=vehicle+merge=dominant+memory=on"}),
+])
+def test_the_development_suite_keeps_clear_of_the_evaluation_seeds(folder, chains):
+    """The share of radar.order (examples/order/dev.toml) and its merge rule
+    (examples/merge/dev.toml) were chosen on development seeds; the README evaluates on
+    acc-core seeds 0-29, which a development suite must not touch."""
     from pathlib import Path
 
     from harness.sweeps.suites import load_suite
 
-    dev = load_suite(Path(__file__).resolve().parents[2] / "examples" / "order" / "dev.toml")
+    dev = load_suite(Path(__file__).resolve().parents[2] / "examples" / folder / "dev.toml")
     assert not set(dev.seeds) & set(range(30))
-    assert {"verify+order=vehicle+memory=on", "always+order=vehicle"} <= set(dev.policies)
+    assert chains <= set(dev.policies)
