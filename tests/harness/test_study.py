@@ -177,7 +177,7 @@ BASE = ["study", "--scenarios", "twin-adjacent-v1", "--seeds", "2", "--max-frame
 @pytest.mark.parametrize("extra, message", [
     (["--policies", "off,verify+gat=glrt,always"],
      "argument --policies: policy 'verify+gat=glrt': unknown key 'gat'; the keys are gate, "
-     "t1, t2, pfa, react, order, memory, clear, trigger, probation; did you mean 'gate'?"),
+     "t1, t2, pfa, react, order, merge, memory, clear, trigger, probation; did you mean 'gate'?"),
     (["--policies", "off,always", "--grid", "verify:t1=abc"],
      "argument --grid: grid 'verify:t1=abc': point 'verify+t1=abc': t1 must be a number > 0 "
      "(K threshold [dB]); got 'abc'"),
