@@ -85,6 +85,7 @@ source's kind, and the object-ghost, object-own-ghost and object-rail overlaps).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -186,6 +187,9 @@ def _circular_lag(lag: np.ndarray, period: int | None) -> np.ndarray:
     return np.minimum(lag, period - lag)
 
 
+_ONE_BLAS_THREAD = threading.Lock()  # see training_eigenvalues
+
+
 @lru_cache(maxsize=256)
 def training_eigenvalues(config: DetectionConfig, below: int, above: int, window: str | None,
                          n_doppler_bins: int, range_period: int | None = None) -> np.ndarray:
@@ -207,8 +211,10 @@ def training_eigenvalues(config: DetectionConfig, below: int, above: int, window
         # with the size of OpenBLAS's pool (by 1e-14 at 248 cells), and they set the CFAR
         # threshold and the false-alarm model derived from it, so a process with two threads
         # (a library user, a test) would detect otherwise than the command line, which runs on
-        # one (harness.executors.single_blas_thread)
-        with threadpool_limits(limits=1):
+        # one (harness.executors.single_blas_thread). The limit is process-wide while it
+        # lasts: the lock keeps two threads of one process from interleaving set and restore
+        # (other threads' BLAS calls run on one thread for those milliseconds)
+        with _ONE_BLAS_THREAD, threadpool_limits(limits=1, user_api="blas"):
             lam = np.linalg.eigvalsh(corr)
         lam = np.clip(lam, 0.0, None)  # PSD; clip rounding below 0
     lam.setflags(write=False)

@@ -50,18 +50,13 @@ What a merge hands on (``VehicleOrderConfig.merge``). ``"ml"`` (the default, and
 stored ``order=vehicle`` token means): the single-source ML angle with its CRB. ``"dominant"``:
 the split's stronger source (larger fitted amplitude) with its two-source CRB variance. The
 single-source ML angle of several interfering scatterers glints: where they nearly cancel it
-falls outside the car (the classic angle glint of an extended target, Sherman and Barton,
-*Monopulse Principles and Techniques*, 2nd ed., Artech House 2011, ch. 14), and on a true pair
-the split failed to resolve it lies between the cars. The stronger source of the two-source
-fit stays on one scatterer. Measured on the merges of development seeds 100-104 (masked-lead-v1)
-and 100-102 (lead-brake-v1, stop-and-go-v1, cut-in-v1), chain
-``verify+order=vehicle+memory=on``, lateral distance from the nearest true car of the cell
-(its scatterers' power-weighted position), median / 90th percentile: lone cars, splits merged
-as narrower than an outline (60 % of their merges), ML 0.32-0.45 / 1.38-1.78 m, the stronger
-source 0.57-0.58 / 0.86-1.05 m; true pairs merged as narrow (17 % of masked-lead's pair splits:
-the fit collapsed to 1.1-1.2 m apart against 3.95 m), ML 1.33 / 4.62 m, the stronger source
-1.12 / 1.73 m (``out/s6/diag/merges.py`` in the session notes; docs/angles.md, "What a merge
-hands on").
+falls outside the car (angle glint of an extended target; Sherman and Barton, *Monopulse
+Principles and Techniques*, 2nd ed., Artech House 2011, ch. 14), and on a true pair the split
+failed to resolve it lies between the cars; the stronger source stays on one scatterer. Its
+two-source variance is large where the fit is ill conditioned (a narrow merge), so the tracker
+also leans less on that azimuth: the two effects were not separated. Measured with
+``benchmarks/merge_accuracy.py`` and in closed loop in docs/angles.md, "What a merge hands
+on"; not recommended (README: better tracking, a later cut-in lead).
 
 Bias kept by a merge. The ML angle of a merged split is pulled towards the weaker source by
 about the amplitude ratio ``sqrt(p / (1 - p))`` times their separation (``p`` the weaker's
@@ -85,7 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from radar.config import UniformLinearArray
-from radar.errors import ConfigError, check_real
+from radar.errors import ConfigError, check_choice, check_real
 from radar.resolve import AngleHypothesis
 
 __all__ = ["VehicleOrderConfig", "VehicleModelOrder", "ORDERS", "MERGES", "DEFAULT_MERGE",
@@ -155,9 +150,7 @@ class VehicleOrderConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if self.merge not in MERGES:
-            raise ConfigError(f"the 'merge' parameter of {owner} must be one of "
-                              f"{', '.join(MERGES)}; got {self.merge!r}")
+        check_choice(owner, "merge", self.merge, MERGES)
         check_real(owner, "max_length_m", self.max_length_m, low=0.0, low_open=True)
         check_real(owner, "max_width_m", self.max_width_m, low=0.0, low_open=True)
         check_real(owner, "min_added_share", self.min_added_share, low=0.0, high=0.5,

@@ -180,7 +180,7 @@ def _no_keys(name: str, keys: list[str]) -> str:
 
 def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
              trigger: str | None = None, probation: bool | None = None,
-             order: str = DEFAULT_ORDER, merge: str = DEFAULT_MERGE) -> str | None:
+             order: str = DEFAULT_ORDER, merge: str | None = None) -> str | None:
     """What is wrong with these values, in words (None: a valid spec)."""
     if name not in NAMES:
         return (f"unknown policy name {name!r}; expected one of {', '.join(NAMES)} "
@@ -188,7 +188,7 @@ def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
     given = [k for k, v in (("gate", gate != "patent"), ("t1", t1 is not None),
                             ("t2", t2 is not None), ("pfa", pfa is not None),
                             ("react", react != "recompute"), ("order", order != DEFAULT_ORDER),
-                            ("merge", merge != DEFAULT_MERGE),
+                            ("merge", merge is not None),
                             ("memory", memory),
                             ("clear", clear is not None),
                             ("trigger", trigger is not None),
@@ -206,11 +206,12 @@ def _problem(name: str, gate: str, t1, t2, pfa, react: str, memory: bool, clear,
     if order != DEFAULT_ORDER and react != "recompute":
         return (f"order={order} needs react=recompute (only the two-source resolver splits "
                 f"a detection); got react={react}")
-    if merge not in MERGES:
-        return f"merge must be {_VALUE_HELP['merge']}; got {merge!r}"
-    if merge != DEFAULT_MERGE and order != "vehicle":
-        return (f"merge={merge} needs order=vehicle (only the vehicle model order merges a "
-                f"split); got order={order}")
+    if merge is not None:
+        if merge not in MERGES:
+            return f"merge must be {_VALUE_HELP['merge']}; got {merge!r}"
+        if order != "vehicle":  # as trigger without memory: a key given is a key
+            return (f"merge applies only with order=vehicle (only the vehicle model order "
+                    f"merges a split); got order={order}")
     for key, value, gates in (("t1", t1, _T1_GATES), ("t2", t2, _T2_GATES),
                               ("pfa", pfa, _PFA_GATES)):
         if value is not None and gate not in gates:
@@ -257,7 +258,8 @@ class PolicySpec:
     of :data:`TRIGGERS`, what puts a track under memory (None: :func:`default_trigger`);
     ``probation``: a new track starts under memory (None: :data:`DEFAULT_PROBATION`);
     ``order``: one of :data:`radar.order.ORDERS`, the model order of a split; ``merge``: one
-    of :data:`radar.order.MERGES`, what a split the vehicle order merges hands on.
+    of :data:`radar.order.MERGES`, what a split the vehicle order merges hands on (None:
+    :data:`DEFAULT_MERGE`).
     Defaults equal to the defaults are normalised away (``pfa=0.01`` is ``pfa=None``), so two
     specs of one chain compare equal and have one :attr:`canonical` token."""
 
@@ -272,7 +274,7 @@ class PolicySpec:
     trigger: str | None = None
     probation: bool | None = None
     order: str = DEFAULT_ORDER
-    merge: str = DEFAULT_MERGE
+    merge: str | None = None
 
     def __post_init__(self) -> None:
         for f in ("t1_db", "t2_deg", "pfa"):  # ints are numbers too
@@ -288,6 +290,8 @@ class PolicySpec:
             object.__setattr__(self, "trigger", None)
         if self.memory is True and self.probation is DEFAULT_PROBATION:
             object.__setattr__(self, "probation", None)
+        if self.order == "vehicle" and self.merge == DEFAULT_MERGE:
+            object.__setattr__(self, "merge", None)
         problem = _problem(self.name, self.gate, self.t1_db, self.t2_deg, self.pfa, self.react,
                            self.memory, self.clear, self.trigger, self.probation, self.order,
                            self.merge)
@@ -310,7 +314,7 @@ class PolicySpec:
             parts.append(f"react={self.react}")
         if self.order != DEFAULT_ORDER:
             parts.append(f"order={self.order}")
-        if self.merge != DEFAULT_MERGE:
+        if self.merge is not None:
             parts.append(f"merge={self.merge}")
         if self.memory:
             parts.append("memory=on")
@@ -346,6 +350,11 @@ class PolicySpec:
     def memory_probation(self) -> bool:
         """``probation`` with its default filled in."""
         return DEFAULT_PROBATION if self.probation is None else self.probation
+
+    @property
+    def merge_rule(self) -> str:
+        """``merge`` with its default filled in."""
+        return DEFAULT_MERGE if self.merge is None else self.merge
 
     @property
     def glrt_pfa(self) -> float:
@@ -439,7 +448,7 @@ def parse_policy(token: str) -> PolicySpec:
                        kwargs.get("t2_deg"), kwargs.get("pfa"),
                        kwargs.get("react", "recompute"), kwargs.get("memory", False),
                        kwargs.get("clear"), kwargs.get("trigger"), kwargs.get("probation"),
-                       kwargs.get("order", DEFAULT_ORDER), kwargs.get("merge", DEFAULT_MERGE))
+                       kwargs.get("order", DEFAULT_ORDER), kwargs.get("merge"))
     if problem is not None:
         raise PolicyError(f"{where}: {problem}")
     return PolicySpec(name=head, **kwargs)
@@ -487,7 +496,7 @@ def policy_table() -> dict:
             "order": {"choices": list(ORDERS), "default": DEFAULT_ORDER,
                       "applies": "verify (react=recompute), always"},
             "merge": {"choices": list(MERGES), "default": DEFAULT_MERGE,
-                      "applies": "verify, always (order=vehicle)"},
+                      "applies": "verify and always, order=vehicle"},
             "memory": {"choices": list(MEMORY), "default": "off", "applies": "verify"},
             "clear": {"choices": _VALUE_HELP["clear"], "default": str(DEFAULT_CLEAR),
                       "applies": "verify, memory=on"},
@@ -514,7 +523,7 @@ def build_angle_processor(policy: str | PolicySpec, radar: RadarConfig,
     common = dict(array=array, waveform=radar.waveform, estimator=estimator)
     if spec.name == "off":
         return AngleProcessor(**common)
-    order = (VehicleModelOrder(array, VehicleOrderConfig(merge=spec.merge))
+    order = (VehicleModelOrder(array, VehicleOrderConfig(merge=spec.merge_rule))
              if spec.order == "vehicle" else None)
     if spec.name == "always":
         return AngleProcessor(**common, resolver=TwoSourceResolver(array), order=order)

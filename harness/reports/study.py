@@ -576,6 +576,8 @@ def _extent(summary: Mapping) -> tuple[float, float]:
 # a zoom panel is added when the gates' points and intervals span less than this share of the
 # full view on both axes: their labels would otherwise print over each other
 ZOOM_SHARE = 0.3
+
+
 def _curve_points(summary: Mapping) -> dict[str, list[Mapping]]:
     """Each gate's points that have both rates."""
     return {fam: [p for p in summary["curves"][fam]
@@ -598,9 +600,10 @@ def _zoom_box(summary: Mapping) -> tuple[float, float, float, float] | None:
     x_hi, y_hi = _extent(summary)
     if x1 - x0 > ZOOM_SHARE * x_hi or y1 - y0 > ZOOM_SHARE * y_hi:
         return None
-    # margins: a third of the span, at least 3 % of the full view
+    # margins: a third of the span, at least 3 % of the full view; not below the full view's
+    # own lower limits (rates are >= 0)
     mx, my = max(0.33 * (x1 - x0), 0.03 * x_hi), max(0.33 * (y1 - y0), 0.03 * y_hi)
-    return x0 - mx, x1 + mx, y0 - my, y1 + my
+    return (max(x0 - mx, -0.04 * x_hi), x1 + mx, max(y0 - my, -0.04 * y_hi), y1 + my)
 
 
 def _draw_curves(ax, summary: Mapping, *, labels: bool) -> list[tuple]:
@@ -633,8 +636,8 @@ def _draw_curves(ax, summary: Mapping, *, labels: bool) -> list[tuple]:
                 if p["collision_runs"]:
                     text = f"{text}, {p['collision_runs']} coll." if text \
                         else f"{p['collision_runs']} coll."
-                if text:
-                    placed.append((x, y, text, "red" if p["collision_runs"] else colour))
+                if text:  # the family's colour: the ring already marks the collisions
+                    placed.append((x, y, text, colour))
     markers = {"off": "s", "always": "^"}
     # the references are drawn above the curves' stars and collision rings (zorder 5-6): a
     # gate whose shipped point lands on always's must not hide always (the star is larger)
@@ -736,7 +739,8 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
                  f"{n} seeds\n95 % bootstrap intervals over seeds", fontsize=11)
     if zoom is not None:
         x0, x1, y0, y1 = zoom
-        ax.add_patch(pyplot_rectangle(plt, (x0, y0), x1 - x0, y1 - y0))
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=1.0,
+                                   ec="0.35", zorder=8))
         zoom_labels = _draw_curves(axes[1], summary, labels=True)
         axes[1].set_xlim(x0, x1)
         axes[1].set_ylim(y0, y1)
@@ -754,12 +758,6 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
                            if not (x0 <= lb[0] <= x1 and y0 <= lb[1] <= y1)])
         _place_labels(axes[1], zoom_labels)
     save_figure(fig, path, dpi=110)
-
-
-def pyplot_rectangle(plt, xy: tuple[float, float], width: float, height: float):
-    """The dashed grey box that marks a zoomed region."""
-    return plt.Rectangle(xy, width, height, fill=False, ls="--", lw=1.0, ec="0.35",
-                         zorder=8)
 
 
 def plot_compute(path: Path, summary: Mapping) -> None:

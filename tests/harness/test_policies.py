@@ -147,10 +147,12 @@ BAD = [
                              "mean 'vehicle'?"),
     ("verify-drop+order=vehicle", "order=vehicle needs react=recompute (only the two-source "
                                   "resolver splits a detection); got react=drop"),
-    ("verify+merge=dominant", "merge=dominant needs order=vehicle (only the vehicle model "
+    ("verify+merge=dominant", "merge applies only with order=vehicle (only the vehicle model "
                               "order merges a split); got order=glrt"),
-    ("always+merge=dominant", "merge=dominant needs order=vehicle (only the vehicle model "
+    ("always+merge=dominant", "merge applies only with order=vehicle (only the vehicle model "
                               "order merges a split); got order=glrt"),
+    ("verify+merge=ml", "merge applies only with order=vehicle (only the vehicle model order "
+                        "merges a split); got order=glrt"),  # a key given is a key
     ("verify+order=vehicle+merge=strong", "merge must be one of ml, dominant; got 'strong'"),
     ("off+merge=ml", f"off {NO_KEYS} merge"),
     ("verify+probation=on", "probation applies only with memory=on"),
@@ -195,7 +197,7 @@ def test_the_policies_command_lists_names_aliases_and_keys(capsys):
                  "probation  off | on; default on; for verify, memory=on",
                  "order      glrt | vehicle; default glrt; for verify (react=recompute), "
                  "always",
-                 "merge      ml | dominant; default ml; for verify, always (order=vehicle)"):
+                 "merge      ml | dominant; default ml; for verify and always, order=vehicle"):
         assert line in out
     assert main(["policies", "verify-drop", "verify+t1=19.50"]) == 0
     assert capsys.readouterr().out == "verify+react=drop\nverify+t1=19.5\n"
@@ -286,5 +288,5 @@ def test_merge_dominant_sets_the_orders_merge_rule(token, canonical):
     spec = parse_policy(token)
     assert spec.canonical == canonical
     proc = build_angle_processor(token, RADAR)
-    assert proc.order.config == VehicleOrderConfig(merge=spec.merge)
+    assert proc.order.config == VehicleOrderConfig(merge=spec.merge_rule)
 

@@ -390,7 +390,11 @@ def _crowded_summary(spread: float) -> dict:
     return {"policies": ["off", "always", "verify"], "curves": {"verify": curve},
             "reference_points": {"off": {"phantom_per_h": pt(46.0),
                                          "missed_lead_s_per_h": pt(714.0),
-                                         "collision_runs": 61}},
+                                         "collision_runs": 61},
+                                 # inside the crowded points' box: labelled in the panel
+                                 "always": {"phantom_per_h": pt(15.6),
+                                            "missed_lead_s_per_h": pt(328.0),
+                                            "collision_runs": 40}},
             "scenarios": ["a", "b"], "seeds": [0, 1, 2]}
 
 
@@ -410,5 +414,6 @@ def test_crowded_operating_points_get_an_enlarged_panel(tmp_path, monkeypatch, s
     # every threshold labelled once, in the panel that shows it readably
     assert sorted(t for t in texts if t.startswith("t1=")) == [
         "t1=17 dB, 29 coll.", "t1=19 dB, 29 coll.", "t1=21 dB, 29 coll."]
+    assert texts.count("always, 40 coll.") == 1 and texts.count("off, 61 coll.") == 1
     pyplot().close(fig)
 

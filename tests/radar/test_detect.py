@@ -113,13 +113,22 @@ def test_threshold_does_not_depend_on_the_blas_thread_pool(rows):
     from radar.false_alarms import derive_false_alarm_model
     from radar.sparse import _model_key
 
+    from radar.detect import _threshold_rows
+
+    def fresh() -> None:  # the eigenvalues and thresholds are cached per process
+        training_eigenvalues.cache_clear()
+        _threshold_rows.cache_clear()
+
     uncached = training_eigenvalues.__wrapped__
     with threadpool_limits(limits=1):
         one = uncached(CFG.detection, *rows, "hann", 128, 256)
+        fresh()
         model_one = derive_false_alarm_model(_model_key(RadarConfig()), n_draws=256)
     with threadpool_limits(limits=2):
         two = uncached(CFG.detection, *rows, "hann", 128, 256)
+        fresh()
         model_two = derive_false_alarm_model(_model_key(RadarConfig()), n_draws=256)
+    fresh()
     assert np.array_equal(one, two)
     assert all(np.array_equal(a, b) for a, b in zip(model_one.records, model_two.records,
                                                     strict=True))

@@ -157,7 +157,8 @@ def test_the_pull_at_two_percent_stays_below_1_85_deg_within_one_beamwidth():
      "the 'min_added_share' parameter of VehicleOrderConfig must be a finite float in "
      "[0.0, 0.5); got 0.5"),
     ({"merge": "strongest"},
-     "the 'merge' parameter of VehicleOrderConfig must be one of ml, dominant; got 'strongest'"),
+     "the 'merge' parameter of VehicleOrderConfig must be one of 'ml', 'dominant'; got "
+     "'strongest'"),
 ])
 def test_config_errors_are_one_line(kwargs, message):
     with pytest.raises(ConfigError) as info:
