@@ -110,10 +110,9 @@ def test_threshold_does_not_depend_on_the_blas_thread_pool(rows):
     # derived from it, must be the command line's (one thread) in any process
     from threadpoolctl import threadpool_limits
 
+    from radar.detect import _threshold_rows
     from radar.false_alarms import derive_false_alarm_model
     from radar.sparse import _model_key
-
-    from radar.detect import _threshold_rows
 
     def fresh() -> None:  # the eigenvalues and thresholds are cached per process
         training_eigenvalues.cache_clear()
