@@ -11,11 +11,14 @@ wrapping it; nothing is changed) with the cell's truth label: a **pair** (a trut
 or more cars) or a **single** car, and the order's outcome: **kept** (two vehicles), **narrow**
 (merged: the sources closer across the line of sight than the outline's extent) or **weak**
 (merged: the weaker source adds less than ``min_added_share`` of the fitted power). Per class:
-the count, the fitted and the true separation across the line of sight [m], and the lateral
-miss [m] (``r |sin(angle - truth)|``, to the nearest true car of the cell, each car at its
-scatterers' power-weighted azimuth) of three angles: the single-source ML angle (what
-``merge=ml`` hands on), the stronger fitted source (``merge=dominant``), and the worse of the
-two fitted sources (what the split would have handed on); median and 90th percentile.
+the count, the fitted and the true separation across the line of sight [m] (of a pair's two
+strongest cars), the lateral miss [m] (``r |sin(angle - truth)|``, to the nearest true car of
+the cell, each car at its scatterers' power-weighted azimuth) of three angles: the chain's
+single-source ML angle (what ``merge=ml`` hands on), the stronger fitted source
+(``merge=dominant``) and the worse of the two fitted sources (what the split would have handed
+on); and the lateral standard deviation [m] (``r sigma``) each of the two rules hands the
+tracker with its angle: the ML angle's CRB and the stronger source's two-source CRB; median and
+90th percentile.
 Printed, never asserted; the seeds default to development seeds, which no study evaluates on
 (docs/angles.md, "What a merge hands on").
 """
@@ -25,7 +28,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
 
 KINDS = ("single", "pair")
 REASONS = ("kept", "narrow", "weak")
@@ -42,12 +49,13 @@ def _one(job: tuple) -> list[dict]:
     import radar.order as order
     import radar.pipeline as pipeline
     from harness.loop import run_episode
-    from radar.estimate import ml_angles
-
     rows: list[dict] = []
     truth_of: dict[bytes, object] = {}  # a detection's snapshot -> its cell's truth
+    ml_of: dict[bytes, float] = {}  # a detection's snapshot -> the chain's ML angle [rad]
     decide = order.VehicleModelOrder.two_vehicles
     process = pipeline.AngleProcessor.process
+    locate = pipeline.AngleProcessor._locate
+    ml_hypothesis = pipeline.AngleProcessor._ml_hypothesis
 
     def two_vehicles(self, angles, range_m, snapshot):
         kept = decide(self, angles, range_m, snapshot)
@@ -61,41 +69,64 @@ def _one(job: tuple) -> list[dict]:
         separation = order.across_los_separation_m(range_m, t1, t2)
         pair = truth.overlap and len(truth.object_ids) >= 2
         cars = truth.azimuths_rad
+        strongest = sorted(range(len(cars)), key=lambda k: -truth.power_shares[k])[:2]
 
         def miss(angle: float) -> float:
             return min(abs(range_m * math.sin(angle - car)) for car in cars)
 
-        ml = float(ml_angles(snapshot, spacing_wavelengths=self.array.spacing_wavelengths,
-                             fov_deg=self.array.fov_deg))
+        ml = ml_of[snapshot.tobytes()]
+        dominant = self.dominant(angles)
+        ml_sigma = math.sqrt(ml_hypothesis(processor[0], ml, detection_of[snapshot.tobytes()])[0]
+                             .variance_rad2)
         rows.append({
             "kind": "pair" if pair else "single",
             "reason": "kept" if kept else ("narrow" if separation <= extent else "weak"),
             "fitted_sep_m": separation,
-            "true_sep_m": (order.across_los_separation_m(range_m, cars[0], cars[1])
+            "true_sep_m": (order.across_los_separation_m(range_m, cars[strongest[0]],
+                                                         cars[strongest[1]])
                            if pair else 0.0),
             "miss_ml_m": miss(ml),
-            "miss_dominant_m": miss(self.dominant(angles).azimuth_rad),
-            "miss_worse_m": max(miss(t1), miss(t2))})
+            "miss_dominant_m": miss(dominant.azimuth_rad),
+            "miss_worse_m": max(miss(t1), miss(t2)),
+            "sigma_ml_m": range_m * ml_sigma,
+            "sigma_dominant_m": range_m * math.sqrt(dominant.variance_rad2)})
         return kept
 
+    processor: list = [None]
+    detection_of: dict[bytes, object] = {}
+
+    def locate_frame(self, snaps):
+        keep, ml = locate(self, snaps)
+        ml_of.update({snaps[i].tobytes(): float(a) for i, a in zip(keep, ml, strict=True)})
+        return keep, ml
+
     def process_frame(self, frame, **kwargs):
-        truth_of.clear()
+        processor[0] = self
+        for table in (truth_of, ml_of, detection_of):
+            table.clear()
         truth_of.update({d.snapshot.tobytes(): t for d, t in zip(frame.detections,
                                                                  frame.truths, strict=True)})
+        detection_of.update({d.snapshot.tobytes(): d for d in frame.detections})
         return process(self, frame, **kwargs)
 
-    order.VehicleModelOrder.two_vehicles = two_vehicles
-    pipeline.AngleProcessor.process = process_frame
-    scenario, spec = case_run(name, "scenario", policy, seed)
-    run_episode(scenario, spec)
+    patches = ((order.VehicleModelOrder, "two_vehicles", two_vehicles),
+               (pipeline.AngleProcessor, "process", process_frame),
+               (pipeline.AngleProcessor, "_locate", locate_frame))
+    originals = [(cls, attr, getattr(cls, attr)) for cls, attr, _ in patches]
+    try:
+        for cls, attr, wrapper in patches:
+            setattr(cls, attr, wrapper)
+        scenario, spec = case_run(name, "scenario", policy, seed)
+        run_episode(scenario, spec)
+    finally:  # a reused pool worker's next job wraps the originals, not these wrappers
+        for cls, attr, original in originals:
+            setattr(cls, attr, original)
     for r in rows:
         r["scenario"] = name
     return rows
 
 
 def _quantiles(values: list[float]) -> str:
-    import numpy as np
-
     if not values:
         return "-"
     q50, q90 = np.percentile(values, [50, 90])
@@ -103,9 +134,6 @@ def _quantiles(values: list[float]) -> str:
 
 
 def main() -> int:
-    import sys
-    from pathlib import Path
-
     sys.path.insert(0, str(Path(__file__).parent))
     from dev_cases import seed_range
 
@@ -124,7 +152,8 @@ def main() -> int:
     print(f"policy {args.policy}, seeds {args.seeds.start}-{args.seeds.stop - 1}; lateral "
           f"miss [m] from the nearest true car, median / 90th percentile")
     print(f"{'scenario':24s} {'cell':6s} {'order':6s} {'n':>5s} {'fitted sep':>11s} "
-          f"{'true sep':>9s} {'ML angle':>12s} {'dominant':>12s} {'worse of two':>13s}")
+          f"{'true sep':>9s} {'ML angle':>12s} {'dominant':>12s} {'worse of two':>13s} "
+          f"{'ML r sigma':>12s} {'dom. r sigma':>13s}")
     for name in args.scenarios.split(","):
         for kind in KINDS:
             for reason in REASONS:
@@ -132,13 +161,14 @@ def main() -> int:
                        and r["reason"] == reason]
                 if not sel:
                     continue
-                import numpy as np
                 print(f"{name:24s} {kind:6s} {reason:6s} {len(sel):5d} "
                       f"{np.median([r['fitted_sep_m'] for r in sel]):11.2f} "
                       f"{np.median([r['true_sep_m'] for r in sel]):9.2f} "
                       f"{_quantiles([r['miss_ml_m'] for r in sel]):>12s} "
                       f"{_quantiles([r['miss_dominant_m'] for r in sel]):>12s} "
-                      f"{_quantiles([r['miss_worse_m'] for r in sel]):>13s}")
+                      f"{_quantiles([r['miss_worse_m'] for r in sel]):>13s} "
+                      f"{_quantiles([r['sigma_ml_m'] for r in sel]):>12s} "
+                      f"{_quantiles([r['sigma_dominant_m'] for r in sel]):>13s}")
     if args.json:
         Path(args.json).write_text(json.dumps(rows))
     return 0
