@@ -606,9 +606,9 @@ def _zoom_box(summary: Mapping) -> tuple[float, float, float, float] | None:
     return (max(x0 - mx, -0.04 * x_hi), x1 + mx, max(y0 - my, -0.04 * y_hi), y1 + my)
 
 
-def _draw_curves(ax, summary: Mapping, *, labels: bool) -> list[tuple]:
+def _draw_curves(ax, summary: Mapping) -> list[tuple]:
     """The gates' curves (stars, collision rings) and the references on ``ax``; returns the
-    point labels to place, ``(x, y, text, colour)`` (none unless ``labels``)."""
+    point labels to place (:func:`_place_labels`), ``(x, y, text, colour)``."""
     placed: list[tuple] = []
     order = summary["policies"]  # the colours of compute.png and of every other plot
     collided_label = False
@@ -631,13 +631,12 @@ def _draw_curves(ax, summary: Mapping, *, labels: bool) -> list[tuple]:
                 ax.plot(x, y, marker="o", ms=15, mfc="none", mec="red", mew=2.0, zorder=6,
                         ls="none", label=None if collided_label else "runs with a collision")
                 collided_label = True
-            if labels:
-                text = p["label"] if len(pts) > 1 else ""
-                if p["collision_runs"]:
-                    text = f"{text}, {p['collision_runs']} coll." if text \
-                        else f"{p['collision_runs']} coll."
-                if text:  # the family's colour: the ring already marks the collisions
-                    placed.append((x, y, text, colour))
+            text = p["label"] if len(pts) > 1 else ""
+            if p["collision_runs"]:
+                text = f"{text}, {p['collision_runs']} coll." if text \
+                    else f"{p['collision_runs']} coll."
+            if text:  # the family's colour: the ring already marks the collisions
+                placed.append((x, y, text, colour))
     markers = {"off": "s", "always": "^"}
     # the references are drawn above the curves' stars and collision rings (zorder 5-6): a
     # gate whose shipped point lands on always's must not hide always (the star is larger)
@@ -727,7 +726,7 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
         fig, axes = plt.subplots(1, 2, figsize=(13.5, 6.2), layout="constrained",
                                  width_ratios=(1.0, 1.15))
         ax = axes[0]
-    full_labels = _draw_curves(ax, summary, labels=True)
+    full_labels = _draw_curves(ax, summary)
     # room for the labels right and above, and points on 0 clear of the axes
     x_hi, y_hi = _extent(summary)
     ax.set_xlim(-0.04 * x_hi, 1.15 * x_hi)
@@ -741,7 +740,7 @@ def plot_operating_curves(path: Path, summary: Mapping) -> None:
         x0, x1, y0, y1 = zoom
         ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=1.0,
                                    ec="0.35", zorder=8))
-        zoom_labels = _draw_curves(axes[1], summary, labels=True)
+        zoom_labels = _draw_curves(axes[1], summary)
         axes[1].set_xlim(x0, x1)
         axes[1].set_ylim(y0, y1)
         axes[1].set_title("the gates' points enlarged (dashed box on the left)", fontsize=11)
