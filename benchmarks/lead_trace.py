@@ -2,17 +2,18 @@
 around a frame range the measurements near the ego lane with the tracks they fed.
 
     .venv/bin/python benchmarks/lead_trace.py SCENARIO POLICY SEED [--level extended+rails]
-        [--frames 150-170] [--max-range 80]
+        [--frames 150-170] [--max-range 80] [--max-azimuth 0.2]
 
 Printed first: every frame where the selected lead changes (track id, the true object it sits
 on, the true lead, true and estimated gap, ego speed and acceleration) up to the first
 collision. Then, for each frame of ``--frames``: every measurement with an azimuth within
-+-0.2 rad and ``--max-range`` (range, azimuth, its lateral position r sin(az), range rate,
-its residual against a stationary point's -u cos(az), apparent RCS, the track ids it was
-assigned to, ``leader`` when it is the member of the track's cluster that entered the update
-(the nearest), the track it started, ``split`` when it is one of a split detection's two
-hypotheses, and the truth of its cell: the strongest source's kind, the objects and the
-first one's true azimuth, the object / ghost / clutter power shares and the overlap flags),
++-``--max-azimuth`` (0.2 rad) and ``--max-range`` (range, azimuth, its lateral position
+r sin(az), range rate, its residual against a stationary point's -u cos(az), apparent RCS,
+the track ids it was assigned to, ``leader`` when it is the member of the track's cluster
+that entered the update (the nearest), the track it started, ``split`` when it is one of a
+split detection's two hypotheses, and the truth of its cell: the strongest source's kind,
+the objects and the first one's true azimuth, the object / ghost / clutter power shares and
+the overlap flags),
 and every track near the ego lane (state x, y, vx, vy over ground in ego axes; status, hits,
 misses, position standard deviations). Read by wrapping
 :meth:`tracker.MultiTargetTracker.step` and :meth:`radar.sensor.RadarSensor.observe` (they
@@ -35,6 +36,8 @@ def main() -> None:
                     help="'scenario' (as shipped) or a realism level, e.g. extended+rails")
     ap.add_argument("--frames", default="", help="FIRST-LAST: frames to show in detail")
     ap.add_argument("--max-range", type=float, default=80.0, help="[m]")
+    ap.add_argument("--max-azimuth", type=float, default=0.2,
+                    help="[rad] measurements shown within +- this azimuth")
     args = ap.parse_args()
     from harness.executors import single_blas_thread
 
@@ -92,7 +95,8 @@ def main() -> None:
         leaders = {min(idx, key=lambda i: measurements[i].range_m) for idx in members.values()}
         born = {index: track_id for track_id, index in result.births}
         for i, m in enumerate(measurements):
-            if m.azimuth_rad is None or m.range_m > args.max_range or abs(m.azimuth_rad) > 0.2:
+            if (m.azimuth_rad is None or m.range_m > args.max_range
+                    or abs(m.azimuth_rad) > args.max_azimuth):
                 continue
             residual = m.range_rate_mps + u * math.cos(m.azimuth_rad)
             rcs = "-" if m.rcs_dbsm is None else f"{m.rcs_dbsm:6.1f}"
