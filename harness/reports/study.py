@@ -603,7 +603,17 @@ def _zoom_box(summary: Mapping) -> tuple[float, float, float, float] | None:
     # margins: a third of the span, at least 3 % of the full view; not below the full view's
     # own lower limits (rates are >= 0)
     mx, my = max(0.33 * (x1 - x0), 0.03 * x_hi), max(0.33 * (y1 - y0), 0.03 * y_hi)
-    return (max(x0 - mx, -0.04 * x_hi), x1 + mx, max(y0 - my, -0.04 * y_hi), y1 + my)
+    x0, x1, y0, y1 = x0 - mx, x1 + mx, y0 - my, y1 + my
+    # a reference just beside the box (within another margin) is taken in whole, with half a
+    # margin around it, rather than cut by the panel's edge
+    for ref in summary["reference_points"].values():
+        x, y = ref["missed_lead_s_per_h"]["value"], ref["phantom_per_h"]["value"]
+        if x is None or y is None:
+            continue
+        if x0 - mx <= x <= x1 + mx and y0 - my <= y <= y1 + my:
+            x0, x1 = min(x0, x - 0.5 * mx), max(x1, x + 0.5 * mx)
+            y0, y1 = min(y0, y - 0.5 * my), max(y1, y + 0.5 * my)
+    return (max(x0, -0.04 * x_hi), x1, max(y0, -0.04 * y_hi), y1)
 
 
 def _draw_curves(ax, summary: Mapping) -> list[tuple]:

@@ -417,3 +417,26 @@ def test_crowded_operating_points_get_an_enlarged_panel(tmp_path, monkeypatch, s
     assert texts.count("always, 40 coll.") == 1 and texts.count("off, 61 coll.") == 1
     pyplot().close(fig)
 
+
+def test_a_reference_beside_the_crowded_points_is_shown_whole_in_the_enlarged_panel(
+        tmp_path, monkeypatch):
+    """always just outside the box around the gates' points (within another margin): the
+    panel takes it in whole and labels it, instead of cutting it at its edge."""
+    import harness.reports.study as study_module
+    from harness.reports.style import pyplot
+
+    summary = _crowded_summary(2.0)
+    beside = {"value": 370.0, "ci95": [355.0, 440.0]}
+    summary["reference_points"]["always"]["missed_lead_s_per_h"] = beside
+    summary["reference_points"]["always"]["phantom_per_h"] = {"value": 18.5,
+                                                              "ci95": [15.2, 21.8]}
+    figures = []
+    monkeypatch.setattr(study_module, "save_figure", lambda fig, path, **kw: figures.append(fig))
+    study_module.plot_operating_curves(tmp_path / "curves.png", summary)
+    full, panel = figures[0].axes[:2]
+    lo, hi = panel.get_xlim()
+    assert lo < 370.0 < hi and hi - 370.0 > 5.0
+    assert [t.get_text() for t in panel.texts].count("always, 40 coll.") == 1
+    assert "always, 40 coll." not in [t.get_text() for t in full.texts]
+    pyplot().close(figures[0])
+
