@@ -54,7 +54,8 @@ falls outside the car (angle glint of an extended target; Sherman and Barton, *M
 Principles and Techniques*, 2nd ed., Artech House 2011, ch. 14), and on a true pair the split
 failed to resolve it lies between the cars; the stronger source stays on one scatterer. Its
 two-source variance is large where the fit is ill conditioned (a narrow merge), so the tracker
-also leans less on that azimuth: the two effects were not separated. Measured with
+also leans less on that azimuth (a control on development seeds puts about two fifths of the
+tracking gain on the variance, the rest on the angle). Measured with
 ``benchmarks/merge_accuracy.py`` and in closed loop in docs/angles.md, "What a merge hands
 on"; not recommended (README: better tracking, a later cut-in lead).
 
